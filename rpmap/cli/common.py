@@ -1,0 +1,110 @@
+"""Pieces shared by the CLI commands: loading robots, parsing poses, writing JSON."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shlex
+import sys
+from pathlib import Path
+
+import click
+import numpy as np
+
+from rpmap.errors import PoseError
+from rpmap.robot import Robot, load_robot
+
+robot_argument = click.argument("robot_file", metavar="ROBOT.yaml", type=click.Path(dir_okay=False))
+
+
+def command_line() -> str:
+    """The full command line as typed (stored with every result)."""
+    return shlex.join(["rpmap", *sys.argv[1:]])
+
+
+def open_robot(path: str) -> Robot:
+    return load_robot(path)
+
+
+def parse_pose(robot: Robot, text: str) -> np.ndarray:
+    """``"0.1,0.2,45"`` (coordinate order) or ``"x=0.1,y=0.2,psi_deg=45"``, file units → (m,) m/rad."""
+    names = robot.file_coordinate_names()
+    parts = [p.strip() for p in text.replace(" ", ",").split(",") if p.strip()]
+    values: list[float | None] = [None] * robot.m
+    try:
+        if parts and all("=" in p for p in parts):
+            for part in parts:
+                key, value = (s.strip() for s in part.split("=", 1))
+                if key not in names:
+                    raise PoseError(f"--pose {text!r}: unknown coordinate {key!r} (coordinates: {', '.join(names)})")
+                values[names.index(key)] = float(value)
+        elif len(parts) == robot.m and not any("=" in p for p in parts):
+            values = [float(p) for p in parts]
+        else:
+            raise PoseError(
+                f"--pose {text!r}: give {robot.m} values ({', '.join(names)}), in m and deg"
+            )
+    except ValueError:
+        raise PoseError(f"--pose {text!r}: not a list of numbers") from None
+    missing = [n for n, v in zip(names, values) if v is None]
+    if missing:
+        raise PoseError(f"--pose {text!r}: missing {', '.join(missing)}")
+    pose = np.array(values, dtype=float)
+    if not np.all(np.isfinite(pose)):
+        raise PoseError(f"--pose {text!r}: values must be finite")
+    return robot.from_file_units(pose)
+
+
+def read_pose_csv(robot: Robot, path: str) -> np.ndarray:
+    """A CSV with a header naming the coordinates (file names: ``x, y, psi_deg``) → (P, m) m/rad."""
+    names = robot.file_coordinate_names()
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))
+    except OSError as e:
+        raise PoseError(f"{path}: cannot be read: {e.strerror}") from None
+    if not rows:
+        raise PoseError(f"{path}: empty file; the first line must name the coordinates {', '.join(names)}")
+    header = [h.strip() for h in rows[0]]
+    missing = [n for n in names if n not in header]
+    if missing:
+        raise PoseError(f"{path}: line 1: the header must name {', '.join(names)}; missing {', '.join(missing)}")
+    columns = [header.index(n) for n in names]
+    poses = []
+    for line, row in enumerate(rows[1:], start=2):
+        if not any(cell.strip() for cell in row):
+            continue
+        try:
+            poses.append([float(row[c]) for c in columns])
+        except (ValueError, IndexError):
+            raise PoseError(f"{path}: line {line}: expected numbers in columns {', '.join(names)}, got {row}") from None
+    if not poses:
+        raise PoseError(f"{path}: no poses after the header")
+    poses = np.array(poses)
+    if not np.all(np.isfinite(poses)):
+        raise PoseError(f"{path}: poses must be finite numbers")
+    return robot.from_file_units(poses)
+
+
+def to_jsonable(value):
+    """numpy → plain Python, NaN → None (JSON has no NaN)."""
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, list | tuple):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, dict):
+        return {k: to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    if isinstance(value, np.generic):
+        return to_jsonable(value.item())
+    return value
+
+
+def echo_json(value) -> None:
+    click.echo(json.dumps(to_jsonable(value), indent=1))
+
+
+def output_path(option: str | None, robot_file: str, suffix: str) -> Path:
+    """The -o path, or ``<robot stem><suffix>`` in the current directory."""
+    return Path(option) if option else Path(Path(robot_file).stem + suffix)

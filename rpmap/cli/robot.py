@@ -1,0 +1,59 @@
+"""``rpmap robot check|show|draw``: look at a robot file before using it."""
+
+from __future__ import annotations
+
+import click
+import numpy as np
+
+from rpmap.cli.common import open_robot, parse_pose, robot_argument
+
+
+@click.group()
+def robot() -> None:
+    """Validate, describe and draw robot description files."""
+
+
+@robot.command()
+@robot_argument
+def check(robot_file: str) -> None:
+    """Validate ROBOT.yaml: exit 0 when valid, 2 with one line naming the key when not."""
+    r = open_robot(robot_file)
+    click.echo(f"{robot_file}: ok ({r.name}: n = {r.n} drives, m = {r.m} coordinates)")
+
+
+@robot.command()
+@robot_argument
+def show(robot_file: str) -> None:
+    """Print n, m, the legs, drive limits and the default grid."""
+    r = open_robot(robot_file)
+    click.echo(f"robot {r.name} ({robot_file})")
+    click.echo(f"  platform {r.platform.name}: m = {r.m} coordinates {', '.join(r.file_coordinate_names())}")
+    click.echo(f"  drives: n = {r.n}, redundancy n - m = {r.n - r.m}, {2 ** r.n} sign vectors")
+    click.echo("  leg  kind        base [m]                  T_min       T_max       k_phi       gear")
+    for k, leg in enumerate(r.legs):
+        base = "[" + ", ".join(f"{v:.4g}" for v in leg.base) + "]"
+        click.echo(f"  {k + 1:<4} {leg.kind:<11} {base:<25} {leg.T_min:<11.4g} {leg.T_max:<11.4g} "
+                   f"{leg.k_phi:<11.4g} {leg.gear_ratio:<6.4g} [{leg.force_unit}]")
+    click.echo(f"  default grid: {int(np.prod(r.grid_shape()))} poses")
+    for axis, name in zip(r.workspace, r.file_coordinate_names()):
+        values = np.degrees(axis.values) if axis.angular else axis.values
+        unit = "deg" if axis.angular else "m"
+        click.echo(f"    {name:<10} {values[0]:g} .. {values[-1]:g} {unit}, {len(values)} points")
+
+
+@robot.command()
+@robot_argument
+@click.option("--pose", "pose_text", metavar="V1,V2,…", help="Pose in the file's units (m, deg); default: the centre of the default grid.")
+@click.option("-o", "--output", default="robot.png", show_default=True, help="Figure file (.png, .svg, .pdf).")
+def draw(robot_file: str, pose_text: str | None, output: str) -> None:
+    """Draw the mechanism at a pose, drives marked with circles."""
+    from rpmap.plotting import save_figure
+    from rpmap.plotting.robot import draw_robot
+
+    r = open_robot(robot_file)
+    if pose_text:
+        pose = parse_pose(r, pose_text)
+    else:
+        pose = np.array([0.5 * (a.values[0] + a.values[-1]) for a in r.workspace])
+    path = save_figure(draw_robot(r, pose), output)
+    click.echo(f"wrote {path}")

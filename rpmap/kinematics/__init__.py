@@ -1,0 +1,113 @@
+"""Vectorised inverse kinematics: Φ(X), J⁺ = dΦ/dX and the Hessians ∂²Φ_k/∂X∂X over many poses.
+
+Every leg closes with one equation F(φ, p) = 0 between its drive coordinate φ and its platform
+point p(X). Implicit differentiation gives, per leg,
+
+    φ_p  = −F_p / F_φ
+    φ_pp = −(F_pp + F_φp φ_pᵀ + φ_p F_φpᵀ + F_φφ φ_p φ_pᵀ) / F_φ
+
+and the chain rule through the platform, ``J⁺_k = φ_p · p_X`` and
+``H_k = p_Xᵀ φ_pp p_X + Σ_d φ_p[d] p_XX[d]`` — exact, no finite differences, the same code for every
+leg kind and platform kind. The Python loop runs over legs (n ≤ a few dozen), never over poses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rpmap.errors import PoseError
+from rpmap.robot.legs import LEG_SINGULARITY_TOLERANCE
+from rpmap.robot.model import Robot
+from rpmap.robot.platform import anchor_points
+
+FloatArray = np.ndarray
+
+
+@dataclass(frozen=True)
+class KinematicsResult:
+    """Inverse kinematics at P poses; NaN wherever a pose is unreachable.
+
+    Attributes
+    ----------
+    reachable : (P,) bool — every leg closes, none at a leg singularity.
+    leg_reachable : (P, n) bool — per leg.
+    phi : (P, n) — drive coordinates, rad (rotary) or m (linear).
+    jacobian : (P, n, m) — J⁺ = dΦ/dX, per m or per rad of X.
+    hessian : (P, n, m, m) — ∂²Φ_k/∂X_i∂X_j.
+    conditioning : (P,) — σ_min/σ_max of J⁺ (0 where unreachable): near 0 is a singular pose.
+    points : (P, n, dim) — the legs' platform points in the base frame, m.
+    """
+
+    reachable: np.ndarray
+    leg_reachable: np.ndarray
+    phi: FloatArray
+    jacobian: FloatArray
+    hessian: FloatArray
+    conditioning: FloatArray
+    points: FloatArray
+
+    def first_failing_leg(self) -> np.ndarray:
+        """(P,) index of the first leg that does not close, −1 where the pose is reachable."""
+        failing = ~self.leg_reachable
+        return np.where(failing.any(axis=1), failing.argmax(axis=1), -1)
+
+
+def as_poses(robot: Robot, poses: FloatArray) -> FloatArray:
+    """Check and convert an array of poses to float (P, m)."""
+    poses = np.asarray(poses, dtype=float)
+    if poses.ndim == 1:
+        poses = poses[None, :]
+    if poses.ndim != 2 or poses.shape[1] != robot.m:
+        raise PoseError(
+            f"poses must have {robot.m} coordinates ({', '.join(robot.coordinates)}), "
+            f"got an array of shape {poses.shape}"
+        )
+    if not np.all(np.isfinite(poses)):
+        raise PoseError("poses must be finite numbers")
+    return poses
+
+
+def evaluate_kinematics(robot: Robot, poses: FloatArray) -> KinematicsResult:
+    """Inverse kinematics of ``robot`` at every pose, vectorised.
+
+    Parameters
+    ----------
+    poses
+        (P, m) platform coordinates, lengths in m, angles in rad.
+    """
+    poses = as_poses(robot, poses)
+    P, m, n = poses.shape[0], robot.m, robot.n
+    p, p_X, p_XX = anchor_points(robot.platform, poses, robot.anchors)
+    phi = np.full((P, n), np.nan)
+    jacobian = np.full((P, n, m), np.nan)
+    hessian = np.full((P, n, m, m), np.nan)
+    leg_ok = np.zeros((P, n), dtype=bool)
+    for k, leg in enumerate(robot.legs):
+        pk = p[:, k]
+        phi_k, ok = leg.solve(pk)
+        c = leg.constraint(np.where(ok, phi_k, 0.0), pk)
+        ok &= np.abs(c.F_phi) > 2 * leg.scale() * LEG_SINGULARITY_TOLERANCE
+        F_phi = np.where(ok, c.F_phi, 1.0)
+        phi_p = -c.F_p / F_phi[:, None]
+        cross = np.einsum("pi,pj->pij", c.F_phip, phi_p)
+        phi_pp = -(c.F_pp + cross + cross.transpose(0, 2, 1)
+                   + c.F_phiphi[:, None, None] * np.einsum("pi,pj->pij", phi_p, phi_p)) / F_phi[:, None, None]
+        J_k = np.einsum("pd,pdm->pm", phi_p, p_X[:, k])
+        H_k = (np.einsum("pdi,pde,pej->pij", p_X[:, k], phi_pp, p_X[:, k])
+               + np.einsum("pd,pdij->pij", phi_p, p_XX[:, k]))
+        leg_ok[:, k] = ok
+        phi[ok, k] = phi_k[ok]
+        jacobian[ok, k] = J_k[ok]
+        hessian[ok, k] = H_k[ok]
+    reachable = leg_ok.all(axis=1)
+    conditioning = np.zeros(P)
+    if reachable.any():
+        sv = np.linalg.svd(jacobian[reachable], compute_uv=False)
+        conditioning[reachable] = sv[:, -1] / sv[:, 0]
+    return KinematicsResult(reachable=reachable, leg_reachable=leg_ok, phi=phi, jacobian=jacobian,
+                            hessian=hessian, conditioning=conditioning, points=p)
+
+
+__all__ = ["KinematicsResult", "as_poses", "evaluate_kinematics"]

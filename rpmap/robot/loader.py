@@ -1,0 +1,223 @@
+"""Loading and validating robot description files (YAML).
+
+Format (SI units; angles in degrees, in keys ending in ``_deg``)::
+
+    name: planar_4rr                 # optional, default: the file's stem
+    description: free text           # optional
+    platform:
+      kind: point2d                  # point2d | planar | point3d | spatial
+      mass: 0.5                      # kg, optional (dynamics)
+      com: [0, 0]                    # m, platform frame, optional
+      inertia: 0.001                 # kg m^2 about the com: scalar (planar), 3x3 list (spatial)
+    drives:                          # defaults for every leg, each overridable in a leg
+      T_min: 1.0e-6                  # N or N m (> 0): the anti-backlash reserve
+      T_max: 10                      # N or N m, or null for no limit
+      k_phi: 1000                    # N/m or N m/rad, drive stiffness
+      gear_ratio: 1                  # motor angle / drive angle
+    legs:
+      - kind: rotary                 # rotary | slider | telescopic
+        base: [0, 0]                 # m, base frame
+        anchor: [0, 0]               # m, platform frame (omit for point platforms)
+        l1: 0.6                      # m, crank
+        l2: 0.6                      # m, rod
+        branch: 1                    # +1 / -1, assembly branch
+        links: {crank: {mass: 0.2, inertia: 0.002}, rod: {mass: 0.2, inertia: 0.006}}
+    workspace:                       # the default grid: [min, max, number of points]
+      x: [-0.2, 0.7, 46]
+      y: [-0.2, 0.7, 46]
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from rpmap.errors import RobotFileError
+from rpmap.robot.legs import LEG_KINDS, LinkBody, RotaryLeg, SliderLeg, TelescopicLeg
+from rpmap.robot.model import GridAxis, PlatformBody, Robot
+from rpmap.robot.platform import PLATFORM_KINDS, PlatformKind
+from rpmap.robot.schema import Node, read_yaml
+
+#: Grids larger than this many poses per axis are almost certainly a typo.
+MAX_AXIS_POINTS = 100_000
+
+DRIVE_KEYS = {"T_min", "T_max", "k_phi", "gear_ratio"}
+DRIVE_DEFAULTS = {"T_min": 1e-6, "T_max": math.inf, "k_phi": 0.0, "gear_ratio": 1.0}
+COMMON_LEG_KEYS = {"kind", "base", "anchor", "links"} | DRIVE_KEYS
+LEG_KEYS = {
+    "rotary": {"l1", "l2", "branch"},
+    "slider": {"direction", "length", "branch", "stroke"},
+    "telescopic": {"stroke"},
+}
+
+
+def load_robot(path: str | Path) -> Robot:
+    """Read and validate a robot file; raises :class:`RobotFileError` naming file, key and value."""
+    data, text = read_yaml(path)
+    return parse_robot(data, text, str(path))
+
+
+def load_robot_text(text: str, source: str = "<robot text>") -> Robot:
+    """Rebuild a robot from YAML text (as stored in result files)."""
+    data, text = read_yaml(source, text)
+    return parse_robot(data, text, source)
+
+
+def parse_robot(data: object, text: str, source: str) -> Robot:
+    root = Node(data, source)
+    top = root.mapping({"name", "description", "platform", "drives", "legs", "workspace"},
+                       required={"platform", "legs", "workspace"})
+    name = top["name"].string() if "name" in top else Path(source).stem
+    if "description" in top:
+        top["description"].string()
+    kind, body = _platform(top["platform"])
+    defaults = dict(DRIVE_DEFAULTS)
+    if "drives" in top:
+        defaults.update(_drive_values(top["drives"].mapping(DRIVE_KEYS), DRIVE_DEFAULTS))
+    legs = tuple(_leg(node, kind, defaults) for node in top["legs"].items())
+    if len(legs) <= kind.m:
+        raise top["legs"].error(
+            f"a redundantly actuated robot needs more drives than platform coordinates: "
+            f"got n = {len(legs)} legs for m = {kind.m} ({', '.join(kind.coordinates)})"
+        )
+    workspace = _workspace(top["workspace"], kind)
+    return Robot(name=name, platform=kind, legs=legs, workspace=workspace, platform_body=body,
+                 source=source, text=text)
+
+
+def _platform(node: Node) -> tuple[PlatformKind, PlatformBody]:
+    fields = node.mapping({"kind", "mass", "com", "inertia"}, required={"kind"})
+    kind = PLATFORM_KINDS[fields["kind"].string(tuple(PLATFORM_KINDS))]
+    mass = fields["mass"].number("kg", nonnegative=True) if "mass" in fields else 0.0
+    com = fields["com"].vector(kind.dim, "m") if "com" in fields else np.zeros(kind.dim)
+    inertia: np.ndarray | float = 0.0 if kind.dim == 2 else np.zeros((3, 3))
+    if "inertia" in fields:
+        inode = fields["inertia"]
+        if kind.dim == 2:
+            inertia = inode.number("kg m^2", nonnegative=True)
+        else:
+            rows = inode.value if isinstance(inode.value, list) else None
+            if rows is None or len(rows) != 3:
+                raise inode.error(f"must be a 3x3 list (kg m^2), got {inode.value!r}")
+            inertia = np.array([
+                Node(r, inode.path, inode.child_path(i)).vector(3, "kg m^2") for i, r in enumerate(rows)
+            ])
+            if not np.allclose(inertia, inertia.T) or np.linalg.eigvalsh(inertia).min() < -1e-12:
+                raise inode.error("must be symmetric positive semi-definite (kg m^2)")
+    return kind, PlatformBody(mass=mass, com=com, inertia=inertia)
+
+
+def _drive_values(fields: dict[str, Node], defaults: dict[str, float]) -> dict[str, float]:
+    out = {}
+    for key, node in fields.items():
+        if key not in DRIVE_KEYS:
+            continue
+        if key == "T_max" and node.value is None:
+            out[key] = math.inf
+        elif key == "T_min":
+            out[key] = node.number("N or N m", positive=True)
+        elif key == "T_max":
+            out[key] = node.number("N or N m", positive=True, allow_inf=True)
+        elif key == "k_phi":
+            out[key] = node.number("N/m or N m/rad", nonnegative=True)
+        else:
+            out[key] = node.number(positive=True)
+    return out
+
+
+def _branch(node: Node) -> int:
+    value = node.integer()
+    if value not in (1, -1):
+        raise node.error(f"must be +1 or -1, got {value}")
+    return value
+
+
+def _stroke(node: Node, default: tuple[float, float]) -> tuple[float, float]:
+    lo, hi = node.vector(2, "m")
+    if not lo < hi:
+        raise node.error(f"must be [min, max] with min < max (in m), got [{lo:g}, {hi:g}]")
+    return float(lo), float(hi)
+
+
+def _leg(node: Node, kind: PlatformKind, defaults: dict[str, float]):
+    raw = node.mapping(COMMON_LEG_KEYS | set().union(*LEG_KEYS.values()), required={"kind", "base"})
+    leg_kind = raw["kind"].string(tuple(LEG_KINDS))
+    fields = node.mapping(COMMON_LEG_KEYS | LEG_KEYS[leg_kind], required={"kind", "base"})
+    drives = dict(defaults)
+    drives.update(_drive_values(fields, defaults))
+    if drives["T_max"] <= drives["T_min"]:
+        raise node.error(f"T_max ({drives['T_max']:g}) must exceed T_min ({drives['T_min']:g})")
+    base = fields["base"].vector(kind.dim, "m")
+    if "anchor" in fields:
+        anchor = fields["anchor"].vector(kind.dim, "m")
+        if not kind.has_orientation and np.any(anchor != 0):
+            raise fields["anchor"].error(
+                f"a {kind.name} platform is a point: every anchor must be at the origin, got {anchor.tolist()}"
+            )
+    else:
+        anchor = np.zeros(kind.dim)
+    cls = LEG_KINDS[leg_kind]
+    links = _links(fields["links"], cls.link_names) if "links" in fields else {}
+    common = dict(base=base, anchor=anchor, links=links, **drives)
+    if leg_kind == "rotary":
+        if kind.dim != 2:
+            raise fields["kind"].error(f"rotary legs are planar; a {kind.name} platform needs slider or telescopic legs")
+        for key in ("l1", "l2"):
+            if key not in fields:
+                raise node.error(f"missing required key {key} (m) for a rotary leg")
+        return RotaryLeg(**common, l1=fields["l1"].number("m", positive=True),
+                         l2=fields["l2"].number("m", positive=True),
+                         branch=_branch(fields["branch"]) if "branch" in fields else 1)
+    if leg_kind == "slider":
+        for key in ("direction", "length"):
+            if key not in fields:
+                raise node.error(f"missing required key {key} for a slider leg")
+        direction = fields["direction"].vector(kind.dim)
+        norm = np.linalg.norm(direction)
+        if norm == 0:
+            raise fields["direction"].error("must be a non-zero vector")
+        return SliderLeg(**common, direction=direction / norm,
+                         length=fields["length"].number("m", positive=True),
+                         branch=_branch(fields["branch"]) if "branch" in fields else -1,
+                         stroke=_stroke(fields["stroke"], (-np.inf, np.inf)) if "stroke" in fields else (-np.inf, np.inf))
+    return TelescopicLeg(**common,
+                         stroke=_stroke(fields["stroke"], (0, np.inf)) if "stroke" in fields else (0.0, np.inf))
+
+
+def _links(node: Node, names: tuple[str, ...]) -> dict[str, LinkBody]:
+    out = {}
+    for name, sub in node.mapping(set(names)).items():
+        f = sub.mapping({"mass", "inertia"}, required={"mass"})
+        out[name] = LinkBody(mass=f["mass"].number("kg", nonnegative=True),
+                             inertia=f["inertia"].number("kg m^2", nonnegative=True) if "inertia" in f else 0.0)
+    return out
+
+
+def _workspace(node: Node, kind: PlatformKind) -> tuple[GridAxis, ...]:
+    names = [f"{c}_deg" if a else c for c, a in zip(kind.coordinates, kind.angular)]
+    fields = node.mapping(set(names), required=set(names))
+    axes = []
+    for name, coord, angular in zip(names, kind.coordinates, kind.angular):
+        axes.append(grid_axis(fields[name], coord, angular))
+    return tuple(axes)
+
+
+def grid_axis(node: Node, coordinate: str, angular: bool) -> GridAxis:
+    """``[min, max, num]`` (file units) → a GridAxis in m / rad."""
+    unit = "deg" if angular else "m"
+    value = node.value
+    if not isinstance(value, list) or len(value) != 3:
+        raise node.error(f"must be [min, max, number of points] (min, max in {unit}), got {value!r}")
+    lo = Node(value[0], node.path, node.child_path(0)).number(unit)
+    hi = Node(value[1], node.path, node.child_path(1)).number(unit)
+    num = Node(value[2], node.path, node.child_path(2)).integer(minimum=1, maximum=MAX_AXIS_POINTS)
+    if hi < lo:
+        raise node.error(f"max must be >= min, got [{lo:g}, {hi:g}] {unit}")
+    if num > 1 and hi == lo:
+        raise node.error(f"a zero-length axis must have 1 point, got {num}")
+    values = np.linspace(lo, hi, num) if num > 1 else np.array([lo])
+    if angular:
+        values = np.radians(values)
+    return GridAxis(coordinate, values, angular)

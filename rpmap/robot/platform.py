@@ -1,0 +1,142 @@
+"""Platform kinds: how the platform coordinates X place the legs' anchor points in the base frame.
+
+Conventions
+-----------
+- ``point2d``: X = (x, y) [m]; every leg attaches at the point itself.
+- ``planar``: X = (x, y, psi) [m, m, rad]; anchor a (platform frame) lies at
+  ``p = (x, y) + R(psi) a`` with R the rotation by psi counter-clockwise.
+- ``point3d``: X = (x, y, z) [m].
+- ``spatial``: X = (x, y, z, roll, pitch, yaw) [m, m, m, rad, rad, rad];
+  ``p = (x, y, z) + R a`` with ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (roll about the base x axis first,
+  then pitch about the base y axis, then yaw about the base z axis). J⁺ and its Hessians are taken
+  with respect to these angles, not the twist.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+FloatArray = np.ndarray
+
+
+@dataclass(frozen=True)
+class PlatformKind:
+    """Name, coordinates and dimension of a platform kind."""
+
+    name: str
+    coordinates: tuple[str, ...]
+    angular: tuple[bool, ...]
+    dim: int  # dimension of the base space the legs live in (2 or 3)
+
+    @property
+    def m(self) -> int:
+        return len(self.coordinates)
+
+    @property
+    def has_orientation(self) -> bool:
+        return any(self.angular)
+
+
+PLATFORM_KINDS: dict[str, PlatformKind] = {
+    "point2d": PlatformKind("point2d", ("x", "y"), (False, False), 2),
+    "planar": PlatformKind("planar", ("x", "y", "psi"), (False, False, True), 2),
+    "point3d": PlatformKind("point3d", ("x", "y", "z"), (False, False, False), 3),
+    "spatial": PlatformKind(
+        "spatial", ("x", "y", "z", "roll", "pitch", "yaw"), (False,) * 3 + (True,) * 3, 3
+    ),
+}
+
+
+def _rot2(psi: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """R(psi), dR/dpsi, d²R/dpsi², each (P, 2, 2)."""
+    c, s = np.cos(psi), np.sin(psi)
+    R = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+    dR = np.stack([np.stack([-s, -c], -1), np.stack([c, -s], -1)], -2)
+    return R, dR, -R
+
+
+def _axis_rotation(angle: FloatArray, axis: int, order: int) -> FloatArray:
+    """The ``order``-th derivative (0, 1, 2) of the rotation about base axis ``axis``: (P, 3, 3)."""
+    c, s = np.cos(angle), np.sin(angle)
+    # derivatives of (c, s): 0 → (c, s), 1 → (−s, c), 2 → (−c, −s)
+    dc, ds = [(c, s), (-s, c), (-c, -s)][order]
+    one = np.ones_like(angle) if order == 0 else np.zeros_like(angle)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]  # the plane the rotation acts in
+    R = np.zeros(angle.shape + (3, 3))
+    R[..., axis, axis] = one
+    R[..., i, i] = dc
+    R[..., j, j] = dc
+    R[..., i, j] = -ds
+    R[..., j, i] = ds
+    return R
+
+
+def anchor_points(
+    kind: PlatformKind, poses: FloatArray, anchors: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Base-frame positions of the anchors and their first and second derivatives w.r.t. X.
+
+    Parameters
+    ----------
+    poses
+        (P, m) platform coordinates, m and rad.
+    anchors
+        (n, dim) anchor points in the platform frame, m (ignored for point platforms).
+
+    Returns
+    -------
+    p : (P, n, dim) m
+    p_X : (P, n, dim, m)
+    p_XX : (P, n, dim, m, m)
+    """
+    P, m = poses.shape
+    n, dim = anchors.shape
+    p_X = np.zeros((P, n, dim, m))
+    p_XX = np.zeros((P, n, dim, m, m))
+    position = poses[:, :dim]
+    p_X[:, :, range(dim), range(dim)] = 1.0
+    if kind.name in ("point2d", "point3d"):
+        p = np.broadcast_to(position[:, None, :], (P, n, dim)).copy()
+        return p, p_X, p_XX
+    if kind.name == "planar":
+        R, dR, ddR = _rot2(poses[:, 2])
+        p = position[:, None, :] + np.einsum("pij,nj->pni", R, anchors)
+        p_X[:, :, :, 2] = np.einsum("pij,nj->pni", dR, anchors)
+        p_XX[:, :, :, 2, 2] = np.einsum("pij,nj->pni", ddR, anchors)
+        return p, p_X, p_XX
+    # spatial: R = Rz(yaw) Ry(pitch) Rx(roll); derivative orders per factor
+    angles = poses[:, 3:6]
+    factors = [[_axis_rotation(angles[:, a], a, order) for order in range(3)] for a in range(3)]
+
+    def rotation(orders: tuple[int, int, int]) -> FloatArray:
+        rx, ry, rz = (factors[a][orders[a]] for a in range(3))
+        return rz @ ry @ rx
+
+    R = rotation((0, 0, 0))
+    p = position[:, None, :] + np.einsum("pij,nj->pni", R, anchors)
+    for a in range(3):
+        first = [0, 0, 0]
+        first[a] = 1
+        p_X[:, :, :, 3 + a] = np.einsum("pij,nj->pni", rotation(tuple(first)), anchors)
+        for b in range(3):
+            second = list(first)
+            second[b] += 1
+            p_XX[:, :, :, 3 + a, 3 + b] = np.einsum(
+                "pij,nj->pni", rotation(tuple(second)), anchors
+            )
+    return p, p_X, p_XX
+
+
+def platform_rotation(kind: PlatformKind, poses: FloatArray) -> FloatArray:
+    """Rotation platform → base, (P, dim, dim) (identity for point platforms)."""
+    P = poses.shape[0]
+    if kind.name == "planar":
+        return _rot2(poses[:, 2])[0]
+    if kind.name == "spatial":
+        a = poses[:, 3:6]
+        return (
+            _axis_rotation(a[:, 2], 2, 0) @ _axis_rotation(a[:, 1], 1, 0) @ _axis_rotation(a[:, 0], 0, 0)
+        )
+    return np.broadcast_to(np.eye(kind.dim), (P, kind.dim, kind.dim)).copy()

@@ -1,0 +1,138 @@
+"""Reading a YAML mapping key by key, with errors that name the file, the key path and the value.
+
+The checks are explicit functions rather than a schema library: the messages are the product
+(``robots/crosshead.yaml: legs[2].l1: must be > 0 m, got -0.1``).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from rpmap.errors import RobotFileError
+
+
+def read_yaml(path: str | Path, text: str | None = None) -> tuple[Any, str]:
+    """Parse a YAML file with the safe loader; returns (data, text).
+
+    Tags that would construct Python objects are refused by the safe loader and reported as a
+    one-line error, like every other syntax problem.
+    """
+    path = str(path)
+    if text is None:
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise RobotFileError(path, "", "no such file") from None
+        except (OSError, UnicodeDecodeError) as e:
+            raise RobotFileError(path, "", f"cannot be read: {e}") from e
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise RobotFileError(path, "", f"invalid YAML: {where}{problem}") from None
+    return data, text
+
+
+_YAML11_FLOAT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
+
+
+def _describe(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+class Node:
+    """A value in a YAML document together with where it came from."""
+
+    def __init__(self, value: Any, path: str, key_path: str = "") -> None:
+        self.value = value
+        self.path = path
+        self.key_path = key_path
+
+    def error(self, message: str) -> RobotFileError:
+        return RobotFileError(self.path, self.key_path or "(top level)", message)
+
+    def child_path(self, key: str | int) -> str:
+        if isinstance(key, int):
+            return f"{self.key_path}[{key}]"
+        return f"{self.key_path}.{key}" if self.key_path else key
+
+    # -- containers -------------------------------------------------------------------------
+    def mapping(self, allowed: set[str], required: set[str] = frozenset()) -> dict[str, Node]:
+        """The node as a mapping; unknown keys and missing required keys are errors."""
+        if not isinstance(self.value, Mapping):
+            raise self.error(f"must be a mapping, got {_describe(self.value)}")
+        for key in self.value:
+            if not isinstance(key, str):
+                raise self.error(f"keys must be strings, got {_describe(key)}")
+            if key not in allowed:
+                raise RobotFileError(
+                    self.path, self.child_path(key),
+                    f"unknown key (allowed here: {', '.join(sorted(allowed))})",
+                )
+        for key in sorted(required):
+            if key not in self.value:
+                raise RobotFileError(self.path, self.child_path(key), "missing required key")
+        return {k: Node(v, self.path, self.child_path(k)) for k, v in self.value.items()}
+
+    def items(self) -> list[Node]:
+        if not isinstance(self.value, list) or not self.value:
+            raise self.error(f"must be a non-empty list, got {_describe(self.value)}")
+        return [Node(v, self.path, self.child_path(i)) for i, v in enumerate(self.value)]
+
+    # -- scalars ----------------------------------------------------------------------------
+    def string(self, choices: tuple[str, ...] | None = None) -> str:
+        if not isinstance(self.value, str):
+            raise self.error(f"must be a string, got {_describe(self.value)}")
+        if choices is not None and self.value not in choices:
+            raise self.error(f"must be one of {', '.join(choices)}, got {self.value!r}")
+        return self.value
+
+    def number(self, unit: str = "", *, positive: bool = False, nonnegative: bool = False,
+               allow_inf: bool = False) -> float:
+        value = self.value
+        if isinstance(value, str) and _YAML11_FLOAT.fullmatch(value.strip()):
+            # YAML 1.1 (PyYAML) reads 1e6 and 1.0e6 as strings; every user means a number.
+            value = float(value)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(f"must be a number{_unit(unit)}, got {_describe(value)}")
+        value = float(value)
+        if math.isnan(value) or (math.isinf(value) and not allow_inf):
+            raise self.error(f"must be a finite number{_unit(unit)}, got {value}")
+        if abs(value) > 1e12 and not math.isinf(value):
+            raise self.error(f"is implausibly large{_unit(unit)}: {value:g}")
+        if positive and not value > 0:
+            raise self.error(f"must be > 0{_unit(unit)}, got {value:g}")
+        if nonnegative and not value >= 0:
+            raise self.error(f"must be >= 0{_unit(unit)}, got {value:g}")
+        return value
+
+    def integer(self, *, minimum: int | None = None, maximum: int | None = None) -> int:
+        value = self.value
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(f"must be an integer, got {_describe(value)}")
+        if minimum is not None and value < minimum:
+            raise self.error(f"must be >= {minimum}, got {value}")
+        if maximum is not None and value > maximum:
+            raise self.error(f"must be <= {maximum}, got {value}")
+        return value
+
+    def vector(self, length: int, unit: str = "") -> np.ndarray:
+        if not isinstance(self.value, list) or len(self.value) != length:
+            raise self.error(f"must be a list of {length} numbers{_unit(unit)}, got {_describe(self.value)}")
+        return np.array(
+            [Node(v, self.path, self.child_path(i)).number(unit) for i, v in enumerate(self.value)]
+        )
+
+
+def _unit(unit: str) -> str:
+    return f" (in {unit})" if unit else ""
