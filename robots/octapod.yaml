@@ -14,14 +14,14 @@ drives:
   T_max: 2000
   k_phi: 1.0e6
 legs:
-  - {kind: telescopic, base: [0.5, 0.0, 0.0], anchor: [0.173205, 0.1, 0.0], stroke: [0.3, 0.9]}
-  - {kind: telescopic, base: [0.353553, 0.353553, 0.0], anchor: [0.193185, 0.051764, 0.0], stroke: [0.3, 0.9]}
-  - {kind: telescopic, base: [0.0, 0.5, 0.0], anchor: [-0.1, 0.173205, 0.0], stroke: [0.3, 0.9]}
-  - {kind: telescopic, base: [-0.353553, 0.353553, 0.0], anchor: [-0.051764, 0.193185, 0.0], stroke: [0.3, 0.9]}
-  - {kind: telescopic, base: [-0.5, 0.0, 0.0], anchor: [-0.173205, -0.1, 0.0], stroke: [0.3, 0.9]}
-  - {kind: telescopic, base: [-0.353553, -0.353553, 0.0], anchor: [-0.193185, -0.051764, 0.0], stroke: [0.3, 0.9]}
-  - {kind: telescopic, base: [0.0, -0.5, 0.0], anchor: [0.1, -0.173205, 0.0], stroke: [0.3, 0.9]}
-  - {kind: telescopic, base: [0.353553, -0.353553, 0.0], anchor: [0.051764, -0.193185, 0.0], stroke: [0.3, 0.9]}
+  - {kind: telescopic, base: [0.5, 0.0, 0.0], anchor: [0.173205080757, 0.1, 0.0], stroke: [0.3, 0.9]}
+  - {kind: telescopic, base: [0.353553390593, 0.353553390593, 0.0], anchor: [0.193185165258, 0.051763809021, 0.0], stroke: [0.3, 0.9]}
+  - {kind: telescopic, base: [0.0, 0.5, 0.0], anchor: [-0.1, 0.173205080757, 0.0], stroke: [0.3, 0.9]}
+  - {kind: telescopic, base: [-0.353553390593, 0.353553390593, 0.0], anchor: [-0.051763809021, 0.193185165258, 0.0], stroke: [0.3, 0.9]}
+  - {kind: telescopic, base: [-0.5, 0.0, 0.0], anchor: [-0.173205080757, -0.1, 0.0], stroke: [0.3, 0.9]}
+  - {kind: telescopic, base: [-0.353553390593, -0.353553390593, 0.0], anchor: [-0.193185165258, -0.051763809021, 0.0], stroke: [0.3, 0.9]}
+  - {kind: telescopic, base: [0.0, -0.5, 0.0], anchor: [0.1, -0.173205080757, 0.0], stroke: [0.3, 0.9]}
+  - {kind: telescopic, base: [0.353553390593, -0.353553390593, 0.0], anchor: [0.051763809021, -0.193185165258, 0.0], stroke: [0.3, 0.9]}
 workspace:
   x: [-0.1, 0.1, 5]
   y: [-0.1, 0.1, 5]

@@ -1,0 +1,5 @@
+"""``python -m rpmap`` is the ``rpmap`` command."""
+
+from rpmap.cli import main
+
+main()
