@@ -147,14 +147,20 @@ def test_anchor_point_derivatives_match_finite_differences(kind, rng):
     platform = PLATFORM_KINDS[kind]
     poses = rng.normal(size=(10, platform.m))
     anchors = rng.normal(size=(4, platform.dim))
-    _, p_X, p_XX = anchor_points(platform, poses, anchors)
+    _, p_X, p_AA = anchor_points(platform, poses, anchors)
+    angular = np.flatnonzero(platform.angular)
     for i in range(platform.m):
         step = np.zeros(platform.m)
         step[i] = FD_STEP
         pp, ppX, _ = anchor_points(platform, poses + step, anchors)
         pm, pmX, _ = anchor_points(platform, poses - step, anchors)
         np.testing.assert_allclose((pp - pm) / (2 * FD_STEP), p_X[..., i], atol=1e-8)
-        np.testing.assert_allclose((ppX - pmX) / (2 * FD_STEP), p_XX[..., i], atol=1e-8)
+        second = (ppX - pmX) / (2 * FD_STEP)
+        if i in angular:
+            a = list(angular).index(i)
+            np.testing.assert_allclose(second[..., angular], p_AA[..., :, a], atol=1e-8)
+        else:
+            np.testing.assert_allclose(second, 0.0, atol=1e-8)
 
 
 def test_spatial_rotation_convention_is_z_y_x():

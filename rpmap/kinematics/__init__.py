@@ -7,7 +7,7 @@ point p(X). Implicit differentiation gives, per leg,
     φ_pp = −(F_pp + F_φp φ_pᵀ + φ_p F_φpᵀ + F_φφ φ_p φ_pᵀ) / F_φ
 
 and the chain rule through the platform, ``J⁺_k = φ_p · p_X`` and
-``H_k = p_Xᵀ φ_pp p_X + Σ_d φ_p[d] p_XX[d]`` — exact, no finite differences, the same code for every
+``H_k = p_Xᵀ φ_pp p_X + Σ_d φ_p[d] p_XX[d]`` (p_XX has only its angular block) — exact, no finite differences, the same code for every
 leg kind and platform kind. The Python loop runs over legs (n ≤ a few dozen), never over poses.
 """
 
@@ -35,7 +35,7 @@ class KinematicsResult:
     leg_reachable : (P, n) bool — per leg.
     phi : (P, n) — drive coordinates, rad (rotary) or m (linear).
     jacobian : (P, n, m) — J⁺ = dΦ/dX, per m or per rad of X.
-    hessian : (P, n, m, m) — ∂²Φ_k/∂X_i∂X_j.
+    hessian : (P, n, m, m) or None — ∂²Φ_k/∂X_i∂X_j (None when not asked for).
     conditioning : (P,) — σ_min/σ_max of J⁺ (0 where unreachable): near 0 is a singular pose.
     points : (P, n, dim) — the legs' platform points in the base frame, m.
     """
@@ -44,7 +44,7 @@ class KinematicsResult:
     leg_reachable: np.ndarray
     phi: FloatArray
     jacobian: FloatArray
-    hessian: FloatArray
+    hessian: FloatArray | None
     conditioning: FloatArray
     points: FloatArray
 
@@ -69,20 +69,23 @@ def as_poses(robot: Robot, poses: FloatArray) -> FloatArray:
     return poses
 
 
-def evaluate_kinematics(robot: Robot, poses: FloatArray) -> KinematicsResult:
+def evaluate_kinematics(robot: Robot, poses: FloatArray, hessians: bool = True) -> KinematicsResult:
     """Inverse kinematics of ``robot`` at every pose, vectorised.
 
     Parameters
     ----------
     poses
         (P, m) platform coordinates, lengths in m, angles in rad.
+    hessians
+        Compute the Hessians (the area maps need only J⁺; without them ``hessian`` is None).
     """
     poses = as_poses(robot, poses)
     P, m, n = poses.shape[0], robot.m, robot.n
-    p, p_X, p_XX = anchor_points(robot.platform, poses, robot.anchors)
-    phi = np.full((P, n), np.nan)
-    jacobian = np.full((P, n, m), np.nan)
-    hessian = np.full((P, n, m, m), np.nan)
+    p, p_X, p_AA = anchor_points(robot.platform, poses, robot.anchors, second=hessians)
+    angular = np.flatnonzero(robot.angular)
+    phi = np.empty((P, n))
+    jacobian = np.empty((P, n, m))
+    hessian = np.empty((P, n, m, m)) if hessians else None
     leg_ok = np.zeros((P, n), dtype=bool)
     for k, leg in enumerate(robot.legs):
         pk = p[:, k]
@@ -91,17 +94,29 @@ def evaluate_kinematics(robot: Robot, poses: FloatArray) -> KinematicsResult:
         ok &= np.abs(c.F_phi) > 2 * leg.scale() * LEG_SINGULARITY_TOLERANCE
         F_phi = np.where(ok, c.F_phi, 1.0)
         phi_p = -c.F_p / F_phi[:, None]
-        cross = np.einsum("pi,pj->pij", c.F_phip, phi_p)
-        phi_pp = -(c.F_pp + cross + cross.transpose(0, 2, 1)
-                   + c.F_phiphi[:, None, None] * np.einsum("pi,pj->pij", phi_p, phi_p)) / F_phi[:, None, None]
-        J_k = np.einsum("pd,pdm->pm", phi_p, p_X[:, k])
-        H_k = (np.einsum("pdi,pde,pej->pij", p_X[:, k], phi_pp, p_X[:, k])
-               + np.einsum("pd,pdij->pij", phi_p, p_XX[:, k]))
+        pX_k = p_X[:, k]
+        J_k = np.matmul(phi_p[:, None, :], pX_k)[:, 0]
         leg_ok[:, k] = ok
-        phi[ok, k] = phi_k[ok]
-        jacobian[ok, k] = J_k[ok]
-        hessian[ok, k] = H_k[ok]
+        phi[:, k] = phi_k
+        jacobian[:, k] = J_k
+        if not hessians:
+            continue
+        cross = c.F_phip[:, :, None] * phi_p[:, None, :]
+        phi_pp = -(c.F_pp + cross + cross.transpose(0, 2, 1)
+                   + c.F_phiphi[:, None, None] * phi_p[:, :, None] * phi_p[:, None, :]) / F_phi[:, None, None]
+        H_k = np.matmul(pX_k.transpose(0, 2, 1), np.matmul(phi_pp, pX_k))
+        if len(angular):
+            a = len(angular)
+            H_k[:, angular[:, None], angular[None, :]] += np.matmul(
+                phi_p[:, None, :], p_AA[:, k].reshape(P, -1, a * a)
+            ).reshape(P, a, a)
+        hessian[:, k] = H_k
     reachable = leg_ok.all(axis=1)
+    # NaN out what does not exist, once, rather than per leg with masks
+    phi[~leg_ok] = np.nan
+    jacobian[~leg_ok] = np.nan
+    if hessians:
+        hessian[~leg_ok] = np.nan
     conditioning = np.zeros(P)
     if reachable.any():
         sv = np.linalg.svd(jacobian[reachable], compute_uv=False)

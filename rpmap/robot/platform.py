@@ -74,9 +74,12 @@ def _axis_rotation(angle: FloatArray, axis: int, order: int) -> FloatArray:
 
 
 def anchor_points(
-    kind: PlatformKind, poses: FloatArray, anchors: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+    kind: PlatformKind, poses: FloatArray, anchors: FloatArray, second: bool = True
+) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """Base-frame positions of the anchors and their first and second derivatives w.r.t. X.
+
+    Only the orientation angles enter p non-linearly, so the second derivatives are returned for
+    the angular block alone (a dense (m, m) block would be mostly zeros and dominate memory).
 
     Parameters
     ----------
@@ -84,49 +87,54 @@ def anchor_points(
         (P, m) platform coordinates, m and rad.
     anchors
         (n, dim) anchor points in the platform frame, m (ignored for point platforms).
+    second
+        Whether to compute the second derivatives.
 
     Returns
     -------
     p : (P, n, dim) m
     p_X : (P, n, dim, m)
-    p_XX : (P, n, dim, m, m)
+    p_AA : (P, n, dim, a, a) or None — ∂²p/∂A_i∂A_j over the a angular coordinates A
+        (``kind.angular`` says which); a = 0 for point platforms.
     """
     P, m = poses.shape
     n, dim = anchors.shape
+    angular = [i for i, a in enumerate(kind.angular) if a]
     p_X = np.zeros((P, n, dim, m))
-    p_XX = np.zeros((P, n, dim, m, m))
-    position = poses[:, :dim]
     p_X[:, :, range(dim), range(dim)] = 1.0
-    if kind.name in ("point2d", "point3d"):
+    position = poses[:, :dim]
+    if not angular:
         p = np.broadcast_to(position[:, None, :], (P, n, dim)).copy()
-        return p, p_X, p_XX
+        return p, p_X, (np.zeros((P, n, dim, 0, 0)) if second else None)
     if kind.name == "planar":
         R, dR, ddR = _rot2(poses[:, 2])
         p = position[:, None, :] + np.einsum("pij,nj->pni", R, anchors)
         p_X[:, :, :, 2] = np.einsum("pij,nj->pni", dR, anchors)
-        p_XX[:, :, :, 2, 2] = np.einsum("pij,nj->pni", ddR, anchors)
-        return p, p_X, p_XX
+        p_AA = np.einsum("pij,nj->pni", ddR, anchors)[..., None, None] if second else None
+        return p, p_X, p_AA
     # spatial: R = Rz(yaw) Ry(pitch) Rx(roll); derivative orders per factor
     angles = poses[:, 3:6]
-    factors = [[_axis_rotation(angles[:, a], a, order) for order in range(3)] for a in range(3)]
+    orders_needed = 3 if second else 2
+    factors = [[_axis_rotation(angles[:, a], a, order) for order in range(orders_needed)]
+               for a in range(3)]
 
-    def rotation(orders: tuple[int, int, int]) -> FloatArray:
+    def rotated_anchors(orders: tuple[int, int, int]) -> FloatArray:
         rx, ry, rz = (factors[a][orders[a]] for a in range(3))
-        return rz @ ry @ rx
+        return np.matmul(rz @ ry @ rx, anchors.T).transpose(0, 2, 1)
 
-    R = rotation((0, 0, 0))
-    p = position[:, None, :] + np.einsum("pij,nj->pni", R, anchors)
+    p = position[:, None, :] + rotated_anchors((0, 0, 0))
+    p_AA = np.empty((P, n, dim, 3, 3)) if second else None
     for a in range(3):
         first = [0, 0, 0]
         first[a] = 1
-        p_X[:, :, :, 3 + a] = np.einsum("pij,nj->pni", rotation(tuple(first)), anchors)
-        for b in range(3):
-            second = list(first)
-            second[b] += 1
-            p_XX[:, :, :, 3 + a, 3 + b] = np.einsum(
-                "pij,nj->pni", rotation(tuple(second)), anchors
-            )
-    return p, p_X, p_XX
+        p_X[:, :, :, 3 + a] = rotated_anchors(tuple(first))
+        if second:
+            for b in range(a, 3):
+                orders = list(first)
+                orders[b] += 1
+                p_AA[:, :, :, a, b] = rotated_anchors(tuple(orders))
+                p_AA[:, :, :, b, a] = p_AA[:, :, :, a, b]
+    return p, p_X, p_AA
 
 
 def platform_rotation(kind: PlatformKind, poses: FloatArray) -> FloatArray:
