@@ -1,0 +1,89 @@
+"""Fuzzing: mutated robot files never crash the CLI — exit 0 (still valid) or 2 with one line."""
+
+from __future__ import annotations
+
+import copy
+
+import yaml
+from click.testing import CliRunner
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from rpmap.cli import main
+from tests.conftest import ROBOTS, SHIPPED
+
+NASTY_VALUES = [None, True, "text", "", float("nan"), float("inf"), -float("inf"), 1e300, -1.0, 0,
+                0.0, -0, [], [1], [1, 2, 3, 4], {}, {"a": 1}, 10**30, "1e6", "!!python/none"]
+
+
+def paths(node, prefix=()):
+    """Every key path of a nested YAML document."""
+    yield prefix
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from paths(v, prefix + (k,))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from paths(v, prefix + (i,))
+
+
+def get_parent(doc, path):
+    node = doc
+    for key in path[:-1]:
+        node = node[key]
+    return node
+
+
+@st.composite
+def mutated_robot(draw):
+    name = draw(st.sampled_from(SHIPPED))
+    doc = yaml.safe_load((ROBOTS / f"{name}.yaml").read_text())
+    for _ in range(draw(st.integers(1, 3))):
+        all_paths = [p for p in paths(doc) if p]
+        path = draw(st.sampled_from(all_paths))
+        parent = get_parent(doc, path)
+        key = path[-1]
+        action = draw(st.sampled_from(["drop", "retype", "perturb", "duplicate", "rename", "extend"]))
+        try:
+            value = parent[key]
+        except (KeyError, IndexError, TypeError):
+            continue
+        if action == "drop":
+            del parent[key]
+        elif action == "retype":
+            parent[key] = draw(st.sampled_from(NASTY_VALUES))
+        elif action == "perturb" and isinstance(value, int | float) and not isinstance(value, bool):
+            parent[key] = value * draw(st.sampled_from([-1, 0, 1e-12, 1e12, 10, -10]))
+        elif action == "duplicate" and isinstance(parent, list):
+            parent.append(copy.deepcopy(value))
+        elif action == "rename" and isinstance(parent, dict):
+            parent[str(key) + "_x"] = parent.pop(key)
+        elif action == "extend" and isinstance(value, list):
+            value.append(draw(st.sampled_from([0.1, "a", None])))
+    return yaml.safe_dump(doc)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(text=mutated_robot())
+def test_mutated_robot_files_exit_0_or_2_with_one_line(text, tmp_path):
+    path = tmp_path / "robot.yaml"
+    path.write_text(text)
+    for args in (["robot", "check", str(path)], ["robot", "show", str(path)]):
+        result = CliRunner().invoke(main, args)
+        assert result.exception is None or isinstance(result.exception, SystemExit), result.exc_info
+        assert result.exit_code in (0, 2), result.output
+        if result.exit_code == 2:
+            lines = result.output.strip().splitlines()
+            assert len(lines) == 1 and lines[0].startswith("rpmap: error: "), result.output
+            assert str(path) in lines[0]
+
+
+@given(tag=st.sampled_from(["!!python/object/apply:os.system ['true']", "!!python/name:os.system",
+                            "!!binary aGVsbG8=", "!!set {a, b}", "&a [*a]"]))
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+def test_yaml_tags_are_refused_or_rejected_cleanly(tag, tmp_path):
+    text = (ROBOTS / "planar_4rr.yaml").read_text().replace("name: planar_4rr", f"name: {tag}")
+    path = tmp_path / "robot.yaml"
+    path.write_text(text)
+    result = CliRunner().invoke(main, ["robot", "check", str(path)])
+    assert result.exit_code == 2 and len(result.output.strip().splitlines()) == 1, result.output
