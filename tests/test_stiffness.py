@@ -128,7 +128,7 @@ def test_active_stiffness_is_derivative_of_load_at_constant_T(X, seed):
         np.testing.assert_allclose(K[:, j], (Fp - Fm) / (2 * FD_STEP), rtol=1e-5, atol=1e-4)
 
 
-def test_active_stiffness_3d_finite_differences(rng=np.random.default_rng(1)):
+def test_active_stiffness_3d_finite_differences(rng):
     X = np.array([[0.1, -0.2, 0.3]])
     kinds = ("d",) * 9
     T = rng.uniform(-5, 5, 9)
@@ -137,9 +137,38 @@ def test_active_stiffness_3d_finite_differences(rng=np.random.default_rng(1)):
     for j in range(3):
         e = np.zeros(3)
         e[j] = FD_STEP
-        dF = (toy_kinematics(X + e, BASE_3D, kinds)[0][0].T @ T
-              - toy_kinematics(X - e, BASE_3D, kinds)[0][0].T @ T) / (2 * FD_STEP)
+        dF = (
+            toy_kinematics(X + e, BASE_3D, kinds)[0][0].T @ T
+            - toy_kinematics(X - e, BASE_3D, kinds)[0][0].T @ T
+        ) / (2 * FD_STEP)
         np.testing.assert_allclose(K[:, j], dF, rtol=1e-6, atol=1e-6)
+
+
+ROBOTS = __import__("pathlib").Path(__file__).resolve().parent.parent / "robots"
+
+
+@pytest.mark.parametrize("name", ["planar_4rr", "planar_3rr", "crosshead"])
+def test_active_stiffness_of_shipped_robot_vs_finite_differences(name, rng):
+    """K_Xa from rpmap.kinematics' Hessians against central differences of X ↦ J⁺(X)ᵀ T."""
+    from rpmap.kinematics import evaluate_kinematics
+    from rpmap.robot import load_robot
+
+    robot = load_robot(ROBOTS / f"{name}.yaml")
+    grid = np.stack(np.meshgrid(*[a.values for a in robot.workspace], indexing="ij"), -1)
+    grid = grid.reshape(-1, robot.m)
+    kin = evaluate_kinematics(robot, grid)
+    good = np.flatnonzero(kin.reachable & (kin.conditioning > 0.05))
+    X = grid[rng.choice(good, size=min(5, good.size), replace=False)]
+    T = rng.uniform(-10.0, 10.0, robot.n)
+    K = active_stiffness(evaluate_kinematics(robot, X).hessian, T)
+    step = 1e-6
+    for j in range(robot.m):
+        e = np.zeros(robot.m)
+        e[j] = step
+        Fp = np.einsum("pkm,k->pm", evaluate_kinematics(robot, X + e).jacobian, T)
+        Fm = np.einsum("pkm,k->pm", evaluate_kinematics(robot, X - e).jacobian, T)
+        dF = (Fp - Fm) / (2 * step)
+        np.testing.assert_allclose(K[:, :, j], dF, rtol=1e-5, atol=1e-5 * np.max(np.abs(K)))
 
 
 def test_passive_stiffness_matches_explicit_sum():
@@ -177,7 +206,9 @@ def test_directional_stiffness_properties(seed, m):
     d = sample_directions(m, 50)
     np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0, rtol=1e-14)
     KS = directional_stiffness(K, d)
-    np.testing.assert_allclose(KS, directional_stiffness(K, -3.7 * d), rtol=1e-12)
+    np.testing.assert_allclose(
+        KS, directional_stiffness(K, -3.7 * d), rtol=1e-12, atol=1e-12 * np.abs(K).max()
+    )
     eig = stiffness_eigenvalues(K)
     assert np.all(KS >= eig[:, :1] - 1e-12) and np.all(KS <= eig[:, -1:] + 1e-12)
 
@@ -199,8 +230,12 @@ def test_positive_definite():
 
 # ---------------------------------------------------------------- equality tasks
 def _check_equilibrium(J, T, F):
-    np.testing.assert_allclose(np.einsum("pkm,pk->pm", J, T), np.broadcast_to(F, T.shape[:1] + (J.shape[2],)),
-                               rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(
+        np.einsum("pkm,pk->pm", J, T),
+        np.broadcast_to(F, T.shape[:1] + (J.shape[2],)),
+        rtol=1e-9,
+        atol=1e-9,
+    )
 
 
 @SETTINGS
@@ -259,8 +294,15 @@ def test_isotropic_with_extra_drive_falls_back_to_box_when_min_norm_leaves_it():
     b = np.concatenate([F, [0.0, 0.0]])
     c = np.r_[np.zeros(5), 1.0]
     A_ub = np.block([[np.eye(5), -np.ones((5, 1))], [-np.eye(5), -np.ones((5, 1))]])
-    ref = linprog(c, A_ub=A_ub, b_ub=np.zeros(10), A_eq=np.hstack([A, np.zeros((4, 1))]), b_eq=b,
-                  bounds=[(None, None)] * 5 + [(0, None)], method="highs-ipm")
+    ref = linprog(
+        c,
+        A_ub=A_ub,
+        b_ub=np.zeros(10),
+        A_eq=np.hstack([A, np.zeros((4, 1))]),
+        b_eq=b,
+        bounds=[(None, None)] * 5 + [(0, None)],
+        method="highs-ipm",
+    )
     t_min = ref.x[-1]
     assert t_min < t_inf * (1 - 1e-6)
     between = solve_stiffness_task("isotropic", J, H, F, T_max=0.5 * (t_min + t_inf))
@@ -276,7 +318,9 @@ def test_square_isotropic_exceeding_T_max_is_infeasible():
     J, H = toy_kinematics(np.array([[0.3, 0.15]]), base, kinds)
     free = solve_stiffness_task("isotropic", J, H, [4.0, 4.0])
     t_inf = np.max(np.abs(free.T[0]))
-    assert solve_stiffness_task("isotropic", J, H, [4.0, 4.0], T_max=1.01 * t_inf).status[0] == SOLVED
+    assert (
+        solve_stiffness_task("isotropic", J, H, [4.0, 4.0], T_max=1.01 * t_inf).status[0] == SOLVED
+    )
     res = solve_stiffness_task("isotropic", J, H, [4.0, 4.0], T_max=0.99 * t_inf)
     assert res.status[0] == INFEASIBLE and np.all(np.isnan(res.T[0]))
 
@@ -309,16 +353,23 @@ def test_isotropic_k_and_assign():
 
 @pytest.mark.parametrize(
     ("task", "n", "m", "needed"),
-    [("isotropic", 3, 2, 4), ("max-isotropic", 7, 3, 8), ("isotropic-k", 4, 2, 5),
-     ("assign", 8, 3, 9), ("max-directional", 2, 2, 3), ("max-k11", 3, 3, 4)],
+    [
+        ("isotropic", 3, 2, 4),
+        ("max-isotropic", 7, 3, 8),
+        ("isotropic-k", 4, 2, 5),
+        ("assign", 8, 3, 9),
+        ("max-directional", 2, 2, 3),
+        ("max-k11", 3, 3, 4),
+    ],
 )
 def test_too_few_drives_refused_with_needed_count(task, n, m, needed):
     assert required_drives(task, m) == needed
     J = np.ones((1, n, m))
     H = np.zeros((1, n, m, m))
     with pytest.raises(RpmapError, match=f"n >= {needed} drives") as e:
-        solve_stiffness_task(task, J, H, np.zeros(m), T_max=1.0, k=1.0, K_target=np.eye(m),
-                             direction=np.ones(m))
+        solve_stiffness_task(
+            task, J, H, np.zeros(m), T_max=1.0, k=1.0, K_target=np.eye(m), direction=np.ones(m)
+        )
     assert f"n = {n}" in str(e.value)
 
 
@@ -431,6 +482,28 @@ def test_max_isotropic_five_drives_vs_vertices_and_square_case_equals_isotropic(
     np.testing.assert_allclose(lp.T, eq.T, rtol=1e-6, atol=1e-8)
 
 
+@SETTINGS
+@given(X=poses2d, seed=st.integers(0, 2**31))
+def test_max_isotropic_matches_vertex_enumeration(X, seed):
+    rng = np.random.default_rng(seed)
+    base, kinds = robot2d(5)
+    J, H = toy_kinematics(X, base, kinds)
+    F = rng.uniform(-4.0, 4.0, 2)
+    T_max = rng.uniform(5.0, 50.0, 5)
+    res = solve_stiffness_task("max-isotropic", J, H, F, T_max=T_max)
+    A = np.vstack([J[0].T, H[0, :, 1, 1] - H[0, :, 0, 0], H[0, :, 0, 1]])
+    b = np.concatenate([F, [0.0, 0.0]])
+    if np.linalg.matrix_rank(A) < 4:
+        return
+    ref = vertex_maximum(H[0, :, 0, 0], A, b, T_max)
+    if not np.isfinite(ref):
+        assert res.status[0] == INFEASIBLE
+        return
+    assert res.status[0] == SOLVED
+    assert res.objective[0] == pytest.approx(ref, rel=1e-6, abs=1e-6)
+    assert _active_bounds(res.T[0], T_max) >= 1
+
+
 def test_gears_in_lp_equal_ungeared_lp_with_scaled_box():
     """With ratios i, U = i T turns the geared LP into the ungeared one with box i T_max."""
     base, kinds = robot2d(4)
@@ -464,7 +537,9 @@ def test_estimate_hand_case():
     K_Sm, S_Ks = estimate_directional_stiffness([0.03, 0.04], [1.0, 2.0], [0.1, 0.2])
     assert K_Sm == pytest.approx((0.03 + 0.08) / 0.0025, rel=1e-12)
     assert S_Ks == pytest.approx(2 / 0.0025 * (0.003 + 0.008), rel=1e-12)
-    K_Sm, _ = estimate_directional_stiffness([0.01, 0.0, 0.0], [2.0, 9.0, np.nan], [0.1, 0.1, np.nan])
+    K_Sm, _ = estimate_directional_stiffness(
+        [0.01, 0.0, 0.0], [2.0, 9.0, np.nan], [0.1, 0.1, np.nan]
+    )
     assert K_Sm == pytest.approx(200.0)
     with pytest.raises(PoseError):
         estimate_directional_stiffness([0.0, 0.0], [1.0, 1.0], [0.1, 0.1])
