@@ -1,0 +1,253 @@
+"""``rpmap trajectory ROBOT.yaml CYCLE.yaml``: one sign vector and the drive forces for a cycle."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from rpmap.cli.common import command_line
+
+
+def _units_per_column(units: tuple[str, ...], suffix: str = "") -> str:
+    return ", ".join(u + suffix for u in units)
+
+
+def _fmt_float(v: float) -> str:
+    return f"{v:.4g}"
+
+
+@click.command()
+@click.argument("robot_file", metavar="ROBOT.yaml", type=click.Path(exists=True, dir_okay=False))
+@click.argument("cycle_file", metavar="CYCLE.yaml", type=click.Path(exists=True, dir_okay=False))
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Result file [default: <cycle stem>.trajectory.h5 in the current directory].",
+)
+@click.option(
+    "--t-min",
+    type=float,
+    default=None,
+    help="Reserve T_min for every drive (N or N m) [default: the robot's].",
+)
+@click.option(
+    "--t-max",
+    type=float,
+    default=None,
+    help="Upper bound for every drive ('inf' for none) [default: the robot's].",
+)
+@click.option(
+    "--method",
+    type=click.Choice(["exact", "A", "B"]),
+    default="exact",
+    show_default=True,
+    help="Candidate sign vectors: exact (all that work), A or B of thesis 4.2.2.3.",
+)
+@click.option(
+    "--objective",
+    type=click.Choice(["peak", "energy"]),
+    default="peak",
+    show_default=True,
+    help="Choose among the working sign vectors: smallest max |T|, or smallest sum of T^2.",
+)
+@click.option(
+    "--sign",
+    "sign_text",
+    default=None,
+    metavar="+-+-",
+    help="Use this sign vector instead of the best one.",
+)
+@click.option("--solver", default="piqp", show_default=True, help="QP solver tried first.")
+@click.option("--no-dynamics", is_flag=True, help="Leave out the robot's own dynamics F_D.")
+@click.option(
+    "--perturb",
+    type=float,
+    default=0.5,
+    show_default=True,
+    help="Relative size of the random load perturbations (thesis Fig. 5.8).",
+)
+@click.option(
+    "--samples",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Number of randomly perturbed cycles to re-solve (0: skip).",
+)
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the perturbations.")
+@click.option("-q", "--quiet", is_flag=True, help="Print the result summary only.")
+def trajectory(
+    robot_file: str,
+    cycle_file: str,
+    output: str | None,
+    t_min: float | None,
+    t_max: float | None,
+    method: str,
+    objective: str,
+    sign_text: str | None,
+    solver: str,
+    no_dynamics: bool,
+    perturb: float,
+    samples: int,
+    seed: int,
+    quiet: bool,
+) -> None:
+    """Find a sign vector that keeps the backlash closed over the work cycle CYCLE.yaml
+    (or a CSV) and the drive forces of the QP (4.2.9) along it; write them to HDF5.
+
+    Lists every sign vector that works, the chosen one, peak forces and the smallest robustness
+    radius; when none works, the best candidates, where they fail, and the fewest sign switches.
+    """
+    import numpy as np
+
+    from rpmap.errors import PoseError
+    from rpmap.forces.cycle import load_cycle
+    from rpmap.forces.search import sign_text as to_sign_text
+    from rpmap.forces.trajectory import compute_trajectory
+    from rpmap.robot import load_robot
+    from rpmap.signs import parse_sign
+    from rpmap.storage_trajectory import write_trajectory_file
+
+    robot = load_robot(robot_file)
+    cycle = load_cycle(cycle_file, robot.coordinates, robot.angular)
+    sign = parse_sign(sign_text, robot.n) if sign_text is not None else None
+    if t_min is not None and not t_min > 0:
+        raise PoseError(f"--t-min must be > 0, got {t_min}")
+    if not quiet:
+        kind = "quasi-static" if cycle.quasi_static else f"{cycle.t[-1]:g} s"
+        click.echo(
+            f"{robot.name}: cycle {cycle_file}: {cycle.n_points} points ({kind}), "
+            f"n = {robot.n}, m = {robot.m}",
+            err=True,
+        )
+    res = compute_trajectory(
+        robot,
+        cycle,
+        T_min=t_min,
+        T_max=t_max,
+        dynamics=not no_dynamics,
+        method=method,
+        objective=objective,
+        sign=sign,
+        solver=solver,
+        perturb_fraction=perturb,
+        perturb_samples=samples,
+        seed=seed,
+    )
+    n = robot.n
+    s = res.search
+    lines = [
+        f"sign vectors serving the whole cycle ({s.method}, {len(s.candidates)} candidates): "
+        + (" ".join(s.sign_strings()) if s.feasible.size else "none")
+    ]
+    if s.undecided.size:
+        lines.append("undecided: " + " ".join(to_sign_text(int(k), n) for k in s.undecided))
+    for k, v in zip(s.feasible, s.objective_values, strict=True):
+        lines.append(f"  {to_sign_text(int(k), n)}  {objective} = {_fmt_float(v)}")
+    if res.single_sign:
+        k = res.intervals[0].sign_index
+        lines.append(f"chosen: {to_sign_text(k, n)}")
+    else:
+        for failure in s.failures:
+            lines.append(
+                f"  {to_sign_text(failure.sign_index, n)} fails at "
+                f"{failure.failing_points.size} of "
+                f"{cycle.n_points} points (first {failure.failing_points[:5].tolist()}), "
+                f"largest bound violation {_fmt_float(float(np.nanmax(failure.violation)))}"
+            )
+        lines.append(f"fewest sign switches: {len(res.intervals) - 1}")
+        for iv in res.intervals:
+            label = to_sign_text(iv.sign_index, n) if iv.sign_index >= 0 else "(none works)"
+            lines.append(f"  points {iv.start}..{iv.stop - 1}: {label}")
+    solved = res.status == 0
+    if np.any(solved):
+        peak = np.nanmax(np.abs(res.T_a), axis=0)
+        lines.append(
+            "peak |T_a| per drive: "
+            + ", ".join(
+                f"{_fmt_float(v)} {u}" for v, u in zip(peak, robot.force_units, strict=True)
+            )
+        )
+        lines.append(f"smallest robustness radius of F_X: {_fmt_float(float(np.nanmin(res.rho)))}")
+    if (~solved).any():
+        lines.append(f"not solved at {int((~solved).sum())} points")
+    if res.perturbation is not None:
+        lines.append(
+            f"perturbation ±{perturb:.0%} x {samples}: signs held at "
+            f"{res.perturbation.fraction_held:.1%} of the points"
+        )
+    click.echo("\n".join(lines))
+
+    out = Path(output) if output else Path(Path(cycle_file).stem + ".trajectory.h5")
+    ang = list(robot.angular)
+    deg = np.degrees
+    Xf = robot.to_file_units(res.cycle.X)
+    Xd = res.cycle.Xd.copy()
+    Xdd = res.cycle.Xdd.copy()
+    Xd[:, ang] = deg(Xd[:, ang])
+    Xdd[:, ang] = deg(Xdd[:, ang])
+    file_units = tuple("deg" if a else "m" for a in robot.angular)
+    load_units = _units_per_column(robot.load_units)
+    units = {
+        "t": "1" if cycle.quasi_static else "s",
+        "X": _units_per_column(file_units),
+        "Xd": _units_per_column(file_units, "/s"),
+        "Xdd": _units_per_column(file_units, "/s^2"),
+        "F_e": load_units,
+        "F_D": load_units,
+        "F_X": load_units,
+        "T_a": _units_per_column(robot.force_units),
+        "status": "1",
+        "sign_index": "1",
+        "rho": load_units,
+        "conditioning": "1",
+        "perturbation/F_X": load_units,
+        "perturbation/T_a": _units_per_column(robot.force_units),
+        "perturbation/held": "1",
+    }
+    arrays = {
+        "t": res.cycle.t,
+        "X": Xf,
+        "Xd": Xd,
+        "Xdd": Xdd,
+        "F_e": res.cycle.F_e,
+        "F_D": res.F_D,
+        "F_X": res.F_X,
+        "T_a": res.T_a,
+        "status": res.status,
+        "sign_index": res.sign_index,
+        "rho": res.rho,
+        "conditioning": res.conditioning,
+    }
+    attrs = {
+        "robot_name": robot.name,
+        "robot_path": str(robot_file),
+        "robot_yaml": Path(robot_file).read_text(encoding="utf-8"),
+        "cycle_path": str(cycle_file),
+        "cycle_text": Path(cycle_file).read_text(encoding="utf-8"),
+        "command": command_line(),
+        "solver": solver,
+        "method": method,
+        "objective": objective,
+        "sign": to_sign_text(res.intervals[0].sign_index, n) if res.single_sign else "",
+        "coordinates": list(robot.coordinates),
+        "T_min": res.T_min,
+        "T_max": res.T_max,
+        "quasi_static": bool(cycle.quasi_static),
+        "dynamics": not no_dynamics,
+    }
+    perturbation = None
+    if res.perturbation is not None:
+        perturbation = {
+            "F_X": res.perturbation.F_X,
+            "T_a": res.perturbation.T,
+            "held": res.perturbation.held,
+        }
+    intervals = np.array([[iv.start, iv.stop, iv.sign_index] for iv in res.intervals])
+    write_trajectory_file(
+        out, attrs, arrays, units, s.sign_strings(), s.objective_values, intervals, perturbation
+    )
+    if not quiet:
+        click.echo(f"wrote {out}", err=True)
