@@ -1,0 +1,261 @@
+"""Shared types of the anti-backlash feasibility engines: bounds, result, engine protocol.
+
+The test (thesis 4.2.17 with the bounds of 4.2.21): sign vector s is *good* at a pose when
+
+    exists T_as:  J⁺ᵀ D(s) T_as = 0,   T_min <= T_as <= T_max_eff,
+
+with ``T_max_eff = T_max`` where finite and ``MAX_FORCE_RATIO * T_min`` where T_max is infinite.
+The test is homogeneous up to the bounds and symmetric: s is good exactly when -s is good, so the
+engines decide the canonical half (indices k < 2**(n-1), drive 0 '+') and mirror it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from rpmap.errors import PoseError, RpmapError
+from rpmap.signs import MAX_DRIVES, expand_canonical
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+#: Largest ratio T_as,i / T_min,i allowed where T_max,i is infinite. The thesis's maps used
+#: T_min = 1e-6 with no T_max; the unbounded homogeneous test is ill-posed in floating point at
+#: symmetric poses (a chamber of width 1e-16 would count as good), so the force ratio is bounded:
+#: this reproduces "T_max = 1 for T_min = 1e-6".
+MAX_FORCE_RATIO = 1e6
+
+
+#: A point returned by a solver is accepted as proof of "good" when the equality residual
+#: |J⁺ᵀ D(s) T|_inf (unit rows) is <= VERIFY_RTOL * min(T_min) and every bound holds to VERIFY_RTOL
+#: relative to that bound.
+VERIFY_RTOL = 1e-4
+
+
+def verify_point(A: FloatArray, T: FloatArray | None, lo: FloatArray, hi: FloatArray) -> bool:
+    """True when T (n,) satisfies A T = 0 and lo <= T <= hi within ``VERIFY_RTOL``.
+
+    Parameters
+    ----------
+    A
+        Shape (m, n): equality matrix J⁺ᵀ D(s) with unit rows (zero rows allowed).
+    T
+        Shape (n,) candidate forces (scaled like the bounds), or None.
+    lo, hi
+        Shape (n,): bounds, 0 < lo <= hi.
+    """
+    if T is None:
+        return False
+    T = np.asarray(T, dtype=np.float64)
+    if T.shape != lo.shape or not np.all(np.isfinite(T)):
+        return False
+    residual = np.max(np.abs(A @ T), initial=0.0)
+    return bool(
+        residual <= VERIFY_RTOL * np.min(lo)
+        and np.all(T >= lo * (1.0 - VERIFY_RTOL))
+        and np.all(T <= hi * (1.0 + VERIFY_RTOL))
+    )
+
+
+#: A Farkas certificate y is accepted when max_box (Aᵀy)·T < -FARKAS_RTOL * sum_i |(Aᵀy)_i| hi_i
+#: (or min_box > +that): far above the rounding error of (Aᵀy)·T, about 1e-16 of the same sum.
+FARKAS_RTOL = 1e-9
+
+
+def verify_infeasibility(
+    A: FloatArray, y: FloatArray | None, lo: FloatArray, hi: FloatArray
+) -> bool:
+    """True when y (m,) proves that no T has A T = 0 and lo <= T <= hi (Farkas' lemma).
+
+    Every such T has c·T = yᵀ A T = 0 for c = Aᵀy; if c·T has one strict sign over the whole box
+    (its box maximum is < 0 or its minimum is > 0), no T of the box solves A T = 0. Either sign
+    of y is accepted, so the solver's dual sign convention does not matter.
+    """
+    if y is None:
+        return False
+    y = np.asarray(y, dtype=np.float64)
+    if y.shape != (A.shape[0],) or not np.all(np.isfinite(y)):
+        return False
+    c = A.T @ y
+    size = float(np.sum(np.abs(c) * hi))
+    if not size > 0:
+        return False
+    top = float(np.sum(np.maximum(c * lo, c * hi)))
+    bottom = float(np.sum(np.minimum(c * lo, c * hi)))
+    return top < -FARKAS_RTOL * size or bottom > FARKAS_RTOL * size
+
+
+@dataclass(frozen=True)
+class DriveBounds:
+    """Bounds of the anti-backlash forces T_as = D(s) T_a (drive units: N or N·m).
+
+    Parameters
+    ----------
+    T_min
+        Shape (n,): lower bounds, finite and > 0 (the backlash reserve).
+    T_max
+        Shape (n,): upper bounds, >= T_min, ``inf`` allowed (then ``MAX_FORCE_RATIO * T_min``
+        is used, see :attr:`T_max_eff`).
+    """
+
+    T_min: FloatArray
+    T_max: FloatArray
+
+    def __post_init__(self) -> None:
+        T_min = np.array(self.T_min, dtype=np.float64).reshape(-1)
+        T_max = np.array(self.T_max, dtype=np.float64).reshape(-1)
+        if T_max.size == 1 and T_min.size > 1:
+            T_max = np.full_like(T_min, T_max[0])
+        if T_min.size == 0 or T_min.size > MAX_DRIVES:
+            raise RpmapError(f"drive bounds: need 1..{MAX_DRIVES} drives, got {T_min.size}")
+        if T_max.shape != T_min.shape:
+            raise RpmapError(
+                f"drive bounds: T_min has {T_min.size} entries, T_max has {T_max.size}"
+            )
+        if not (np.all(np.isfinite(T_min)) and np.all(T_min > 0)):
+            raise RpmapError(f"drive bounds: T_min must be finite and > 0, got {T_min.tolist()}")
+        if np.any(np.isnan(T_max)) or np.any(T_max < T_min):
+            raise RpmapError(
+                f"drive bounds: T_max must be >= T_min (inf allowed), got {T_max.tolist()}"
+            )
+        T_min.setflags(write=False)
+        T_max.setflags(write=False)
+        object.__setattr__(self, "T_min", T_min)
+        object.__setattr__(self, "T_max", T_max)
+
+    @property
+    def n(self) -> int:
+        """Number of drives."""
+        return int(self.T_min.size)
+
+    @property
+    def T_max_eff(self) -> FloatArray:
+        """Shape (n,): T_max where finite, else ``MAX_FORCE_RATIO * T_min``."""
+        return np.where(np.isfinite(self.T_max), self.T_max, MAX_FORCE_RATIO * self.T_min)
+
+
+@dataclass(frozen=True)
+class FeasibilityResult:
+    """Outcome of the anti-backlash test for every pose and every sign vector.
+
+    Attributes
+    ----------
+    good
+        Shape (P, 2**n) bool: s is good at the pose (decided yes).
+    undecided
+        Shape (P, 2**n) bool: the solver stopped early or failed even after a retry; such entries
+        are never reported as good, and must not be read as "not good".
+    engine
+        Name of the engine that produced the result.
+    solver
+        Solver (or method) used first, "" for the solver-free nullspace engine.
+    n_solves
+        Number of solver calls (first attempts and retries).
+    n_retries
+        Number of (pose, canonical sign) pairs retried with the fallback solver/method.
+    """
+
+    good: BoolArray
+    undecided: BoolArray
+    engine: str
+    solver: str = ""
+    n_solves: int = 0
+    n_retries: int = 0
+    stats: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_canonical(
+        cls, good_half: BoolArray, undecided_half: BoolArray, **kwargs: object
+    ) -> FeasibilityResult:
+        """Build the full result from the canonical half (P, 2**(n-1)) by s <=> -s symmetry."""
+        return cls(
+            good=expand_canonical(np.asarray(good_half, dtype=bool)),
+            undecided=expand_canonical(np.asarray(undecided_half, dtype=bool)),
+            **kwargs,
+        )
+
+    @property
+    def n_poses(self) -> int:
+        return int(self.good.shape[0])
+
+    @property
+    def n_signs(self) -> int:
+        return int(self.good.shape[1])
+
+    @property
+    def n_undecided(self) -> int:
+        """Number of undecided (pose, sign vector) entries, mirrored pairs counted twice."""
+        return int(np.count_nonzero(self.undecided))
+
+    def check(self) -> None:
+        """Raise :class:`RpmapError` unless the result is consistent.
+
+        Consistent: equal (P, 2**n) shapes, no entry both good and undecided, and the s / -s
+        symmetry ``good[:, k] == good[:, 2**n - 1 - k]`` (same for ``undecided``).
+        """
+        if self.good.shape != self.undecided.shape or self.good.ndim != 2:
+            raise RpmapError(
+                f"feasibility result: shapes {self.good.shape} and {self.undecided.shape} differ"
+            )
+        S = self.good.shape[1]
+        if S < 2 or S & (S - 1):
+            raise RpmapError(f"feasibility result: {S} sign vectors is not a power of two >= 2")
+        if np.any(self.good & self.undecided):
+            raise RpmapError("feasibility result: entries both good and undecided")
+        if np.any(self.good != self.good[:, ::-1]) or np.any(
+            self.undecided != self.undecided[:, ::-1]
+        ):
+            raise RpmapError("feasibility result: s and -s disagree")
+
+
+class FeasibilityEngine(Protocol):
+    """What every engine provides: a name and a batched test."""
+
+    name: str
+    solver: str
+    tolerances: dict[str, float]
+
+    def test(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:
+        """Decide every sign vector at every pose; ``jacobians`` (P, n, m) J⁺ = dΦ/dX."""
+        ...
+
+
+def check_jacobians(jacobians: npt.ArrayLike, bounds: DriveBounds) -> FloatArray:
+    """Validate the engines' input and return it as a float64 (P, n, m) array.
+
+    Raises
+    ------
+    PoseError
+        Wrong shape, n different from the bounds, m >= n, or non-finite entries (unreachable
+        poses must be masked by the caller before testing).
+    """
+    J = np.asarray(jacobians, dtype=np.float64)
+    if J.ndim != 3:
+        raise PoseError(f"jacobians must have shape (P, n, m), got {J.shape}")
+    _, n, m = J.shape
+    if n != bounds.n:
+        raise PoseError(f"jacobians have {n} drives (rows), the drive bounds have {bounds.n}")
+    if not 1 <= m < n:
+        raise PoseError(f"anti-backlash test needs 1 <= m < n (redundant drives), got n={n}, m={m}")
+    bad = ~np.all(np.isfinite(J), axis=(1, 2))
+    if np.any(bad):
+        raise PoseError(
+            f"jacobians are not finite at {int(bad.sum())} of {J.shape[0]} poses (first: pose "
+            f"{int(np.flatnonzero(bad)[0])}); mask unreachable/singular poses before testing"
+        )
+    return J
+
+
+def normalised_equality_rows(J: FloatArray) -> FloatArray:
+    """J⁺ᵀ with each row scaled to unit length (zero rows kept), shape (P, m, n).
+
+    Scaling an equality row does not change the solutions of J⁺ᵀ D(s) T = 0; it makes a solver's
+    absolute residual tolerance mean the same thing for every row.
+    """
+    A = np.swapaxes(J, 1, 2)
+    norms = np.linalg.norm(A, axis=2, keepdims=True)
+    return A / np.where(norms > 0, norms, 1.0)

@@ -1,0 +1,226 @@
+"""Anti-backlash test by the thesis's QP (4.2.18 with the bounds of 4.2.21), through qpsolvers.
+
+Per pose and canonical sign vector s:
+
+    min T_asᵀ T_as   s.t.   (J⁺ᵀ D(s)) T_as = 0,   T_min <= T_as <= T_max_eff.
+
+The problem is scaled by ``max(T_max_eff)`` (every force <= 1) and the equality rows are normalised
+to unit length. (Scaling by T_min instead, bounds up to 1e6, makes piqp and clarabel report false
+primal infeasibility on feasible sign vectors that need force ratios ~1e5.)
+
+Classification of one solve, both outcomes verified by us, never taken on the solver's word:
+- the returned T satisfies the constraints (``base.verify_point``: equality residual and bounds
+  within ``VERIFY_RTOL``) -> good;
+- the returned equality dual y is a Farkas certificate of primal infeasibility
+  (``base.verify_infeasibility``) -> not good. Interior-point solvers usually return one even when
+  they stop at their iteration limit; a solver *status* of primal infeasibility without a valid
+  certificate is not trusted (piqp reports false infeasibility on feasible sign vectors needing
+  force ratios ~1e5 when the problem is scaled by T_min; such claims are counted in
+  ``stats["unconfirmed_infeasible"]``);
+- anything else (iteration limit, numerical trouble, an inaccurate "solved") -> retried once with
+  the fallback solver -> still not decided -> undecided.
+The statuses read for the count: piqp ``PIQP_PRIMAL_INFEASIBLE``, osqp ``OSQP_PRIMAL_INFEASIBLE``,
+clarabel ``PrimalInfeasible``; qpsolvers does not expose the status of highs and daqp.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+
+import numpy as np
+
+from rpmap.errors import SolverError
+from rpmap.feasibility.base import (
+    FARKAS_RTOL,
+    MAX_FORCE_RATIO,
+    VERIFY_RTOL,
+    DriveBounds,
+    FeasibilityResult,
+    FloatArray,
+    check_jacobians,
+    normalised_equality_rows,
+    verify_infeasibility,
+    verify_point,
+)
+from rpmap.feasibility.lp import GOOD, NOT_GOOD, UNDECIDED
+from rpmap.signs import sign_matrix
+
+DEFAULT_QP_SOLVER = "piqp"
+
+#: pip package that provides each qpsolvers backend (for the "not installed" message).
+SOLVER_PACKAGES = {
+    "clarabel": "clarabel",
+    "cvxopt": "cvxopt",
+    "daqp": "daqp",
+    "ecos": "ecos",
+    "highs": "highspy",
+    "osqp": "osqp",
+    "piqp": "piqp",
+    "proxqp": "proxsuite",
+    "qpalm": "qpalm",
+    "quadprog": "quadprog",
+    "scs": "scs",
+}
+
+
+def _check_installed(solver: str) -> None:
+    import qpsolvers
+
+    if solver not in qpsolvers.available_solvers:
+        package = SOLVER_PACKAGES.get(solver, solver)
+        raise SolverError(
+            f"QP solver {solver!r} is not installed (installed: "
+            f"{', '.join(sorted(qpsolvers.available_solvers)) or 'none'}); "
+            f"pip install {package}"
+        )
+
+
+def _status_says_infeasible(solver: str, solution: object) -> bool:
+    """True when the solver's own status claims the QP is primal infeasible (not a proof)."""
+    extras = getattr(solution, "extras", None) or {}
+    if solver == "piqp":
+        import piqp
+
+        info = extras.get("info")
+        return info is not None and info.status == piqp.PIQP_PRIMAL_INFEASIBLE
+    if solver == "osqp":
+        from osqp import SolverStatus
+
+        info = extras.get("info")
+        return info is not None and info.status_val == SolverStatus.OSQP_PRIMAL_INFEASIBLE
+    if solver == "clarabel":
+        import clarabel
+
+        return extras.get("status") == clarabel.SolverStatus.PrimalInfeasible
+    return False
+
+
+def solve_qp_feasibility(
+    A: FloatArray, lo: FloatArray, hi: FloatArray, solver: str, settings: Mapping | None = None
+) -> tuple[int, bool]:
+    """One minimum-norm QP, classified as in the module docstring.
+
+    Parameters
+    ----------
+    A
+        Shape (m, n): equality matrix J⁺ᵀ D(s), rows scaled.
+    lo, hi
+        Shape (n,): scaled bounds.
+    solver
+        qpsolvers backend name.
+    settings
+        Keyword settings passed to the solver (e.g. ``{"max_iter": 1}`` for osqp).
+
+    Returns
+    -------
+    outcome, unconfirmed
+        ``outcome`` GOOD, NOT_GOOD or UNDECIDED; ``unconfirmed`` True when the solver's status
+        claimed infeasibility that its dual did not prove.
+    """
+    from qpsolvers import Problem, solve_problem
+    from qpsolvers.exceptions import QPError
+
+    n = A.shape[1]
+    problem = Problem(np.eye(n), np.zeros(n), None, None, A, np.zeros(A.shape[0]), lo, hi)
+    with warnings.catch_warnings():
+        # osqp and clarabel warn on every non-optimal exit, qpsolvers on dense matrices for
+        # sparse solvers; the outcome is checked below
+        warnings.simplefilter("ignore")
+        try:
+            solution = solve_problem(problem, solver=solver, **dict(settings or {}))
+        except QPError:  # the backend refused or failed on this problem: undecided, not "no"
+            return UNDECIDED, False
+    if verify_point(A, getattr(solution, "x", None), lo, hi):
+        return GOOD, False
+    if verify_infeasibility(A, getattr(solution, "y", None), lo, hi):
+        return NOT_GOOD, False
+    return UNDECIDED, _status_says_infeasible(solver, solution)
+
+
+class QPEngine:
+    """The thesis's minimum-norm QP per pose and canonical sign vector, via qpsolvers.
+
+    Parameters
+    ----------
+    solver
+        qpsolvers backend of the first attempt (default "piqp").
+    settings
+        Solver settings of the first attempt.
+    fallback
+        Backend of the retry; default "clarabel" (or "piqp" when the first is "clarabel").
+    fallback_settings
+        Solver settings of the retry.
+
+    Raises
+    ------
+    SolverError
+        A named solver is not installed (the message says which ``pip install`` fixes it).
+    """
+
+    name = "qp"
+
+    def __init__(
+        self,
+        solver: str | None = None,
+        settings: Mapping | None = None,
+        fallback: str | None = None,
+        fallback_settings: Mapping | None = None,
+    ) -> None:
+        self.solver = solver or DEFAULT_QP_SOLVER
+        self.fallback = fallback or ("piqp" if self.solver == "clarabel" else "clarabel")
+        _check_installed(self.solver)
+        _check_installed(self.fallback)
+        self.settings = dict(settings or {})
+        self.fallback_settings = dict(fallback_settings or {})
+
+    @property
+    def tolerances(self) -> dict[str, float]:
+        """The named tolerances this engine decides with (for result-file metadata)."""
+        return {
+            "MAX_FORCE_RATIO": MAX_FORCE_RATIO,
+            "VERIFY_RTOL": VERIFY_RTOL,
+            "FARKAS_RTOL": FARKAS_RTOL,
+        }
+
+    def test(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:
+        """Decide every sign vector at every pose; see :class:`FeasibilityResult`.
+
+        Parameters
+        ----------
+        jacobians
+            Shape (P, n, m): J⁺ = dΦ/dX at each pose, finite.
+        bounds
+            Drive bounds T_min, T_max (n,).
+        """
+        J = check_jacobians(jacobians, bounds)
+        P, n, _ = J.shape
+        scale = float(np.max(bounds.T_max_eff))
+        lo, hi = bounds.T_min / scale, bounds.T_max_eff / scale
+        signs = sign_matrix(n)[: 2 ** (n - 1)].astype(np.float64)
+        A_all = normalised_equality_rows(J)
+        outcome = np.empty((P, signs.shape[0]), dtype=np.int8)
+        n_solves = n_retries = unconfirmed = 0
+        for p in range(P):
+            for k, s in enumerate(signs):
+                A = A_all[p] * s
+                result, claimed = solve_qp_feasibility(A, lo, hi, self.solver, self.settings)
+                n_solves += 1
+                unconfirmed += claimed
+                if result == UNDECIDED:
+                    n_retries += 1
+                    n_solves += 1
+                    result, claimed = solve_qp_feasibility(
+                        A, lo, hi, self.fallback, self.fallback_settings
+                    )
+                    unconfirmed += claimed
+                outcome[p, k] = result
+        return FeasibilityResult.from_canonical(
+            outcome == GOOD,
+            outcome == UNDECIDED,
+            engine=self.name,
+            solver=self.solver,
+            n_solves=n_solves,
+            n_retries=n_retries,
+            stats={"fallback": self.fallback, "unconfirmed_infeasible": unconfirmed},
+        )
