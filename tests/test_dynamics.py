@@ -19,6 +19,7 @@ DT = 1e-5
 
 def fd_kinetic_energy(robot, X_of_t, t):
     """E_kin at time t from positions only (joints of the legs, platform pose), central FD in t."""
+
     def positions(tt):
         X = X_of_t(tt)[None]
         kin = evaluate_kinematics(robot, X, hessians=False)
@@ -28,7 +29,10 @@ def fd_kinetic_energy(robot, X_of_t, t):
     E = 0.0
     body = robot.platform_body
     com = np.asarray(body.com, dtype=float)[None]
-    cp, cm = anchor_points(robot.platform, Xp, com)[0][0, 0], anchor_points(robot.platform, Xm, com)[0][0, 0]
+    cp, cm = (
+        anchor_points(robot.platform, Xp, com)[0][0, 0],
+        anchor_points(robot.platform, Xm, com)[0][0, 0],
+    )
     v = (cp - cm) / (2 * DT)
     E += 0.5 * body.mass * v @ v
     Rp, Rm = platform_rotation(robot.platform, Xp)[0], platform_rotation(robot.platform, Xm)[0]
@@ -80,7 +84,9 @@ def check_power_balance(robot, X0, amplitude, freq):
 
     t = 0.7
     h = 1e-4
-    dE = (fd_kinetic_energy(robot, X_of_t, t + h) - fd_kinetic_energy(robot, X_of_t, t - h)) / (2 * h)
+    dE = (fd_kinetic_energy(robot, X_of_t, t + h) - fd_kinetic_energy(robot, X_of_t, t - h)) / (
+        2 * h
+    )
     F_D = reduced_dynamic_force(robot, X_of_t(t)[None], Xd_of_t(t)[None], Xdd_of_t(t)[None])[0]
     power = F_D @ Xd_of_t(t)
     # the same body model's own energy agrees with the finite-difference one
@@ -96,7 +102,9 @@ def test_point_mass_platform_by_hand():
         "  - {kind: telescopic, base: [0, 0]}\n  - {kind: telescopic, base: [1, 0]}\n"
         "  - {kind: telescopic, base: [0, 1]}\nworkspace: {x: [0.5, 0.5, 1], y: [0.5, 0.5, 1]}\n"
     )
-    F = reduced_dynamic_force(robot, np.array([[0.3, 0.4]]), np.array([[1.0, -2.0]]), np.array([[3.0, 0.5]]))
+    F = reduced_dynamic_force(
+        robot, np.array([[0.3, 0.4]]), np.array([[1.0, -2.0]]), np.array([[3.0, 0.5]])
+    )
     np.testing.assert_allclose(F, [[-6.0, -1.0]], atol=1e-14)
 
 
@@ -104,13 +112,19 @@ def test_planar_platform_off_centre_mass_by_hand():
     """A platform with its mass at r = (0.1, 0) spinning at ψ' = ω: centripetal −m r ω² ... by hand."""
     robot = load_robot_text(
         "platform: {kind: planar, mass: 2.0, com: [0.1, 0.0], inertia: 0.01}\nlegs:\n"
-        + "".join(f"  - {{kind: telescopic, base: [{bx}, {by}], anchor: [0.05, 0.0]}}\n"
-                  for bx, by in [(1, 0), (0, 1), (-1, 0), (0, -1)])
+        + "".join(
+            f"  - {{kind: telescopic, base: [{bx}, {by}], anchor: [0.05, 0.0]}}\n"
+            for bx, by in [(1, 0), (0, 1), (-1, 0), (0, -1)]
+        )
         + "workspace: {x: [0, 0, 1], y: [0, 0, 1], psi_deg: [0, 0, 1]}\n"
     )
     omega, alpha = 3.0, 2.0
-    F = reduced_dynamic_force(robot, np.array([[0.0, 0.0, 0.0]]), np.array([[0.0, 0.0, omega]]),
-                              np.array([[0.0, 0.0, alpha]]))[0]
+    F = reduced_dynamic_force(
+        robot,
+        np.array([[0.0, 0.0, 0.0]]),
+        np.array([[0.0, 0.0, omega]]),
+        np.array([[0.0, 0.0, alpha]]),
+    )[0]
     # com acceleration at psi = 0: tangential r α along y, centripetal −r ω² along x
     a = np.array([-0.1 * omega**2, 0.1 * alpha])
     force = -2.0 * a
@@ -123,7 +137,9 @@ def test_power_balance_on_shipped_robots(name, rng):
     robot = load_robot(ROBOTS / f"{name}.yaml")
     text = robot.text
     if name == "octapod":  # give the legs masses too, to exercise the rod model in 3-D
-        text = text.replace("stroke: [0.3, 0.9]}", "stroke: [0.3, 0.9], links: {rod: {mass: 0.4, inertia: 0.01}}}")
+        text = text.replace(
+            "stroke: [0.3, 0.9]}", "stroke: [0.3, 0.9], links: {rod: {mass: 0.4, inertia: 0.01}}}"
+        )
         robot = load_robot_text(text, "octapod-with-rods")
     centre = np.array([0.5 * (a.values[0] + a.values[-1]) for a in robot.workspace])
     span = np.array([0.2 * (a.values[-1] - a.values[0]) for a in robot.workspace])
@@ -146,18 +162,28 @@ def massive_robot(draw):
         legs += f"  - kind: {kind}\n    base: {base}\n"
         if oriented:
             legs += f"    anchor: {[round(draw(st.floats(-0.2, 0.2)), 3) for _ in range(dim)]}\n"
-        names = {"rotary": ["crank", "rod"], "slider": ["slider", "rod"], "telescopic": ["rod"]}[kind]
-        links = ", ".join(f"{n}: {{mass: {draw(mass)}, inertia: {draw(mass) / 100}}}" for n in names)
+        names = {"rotary": ["crank", "rod"], "slider": ["slider", "rod"], "telescopic": ["rod"]}[
+            kind
+        ]
+        links = ", ".join(
+            f"{n}: {{mass: {draw(mass)}, inertia: {draw(mass) / 100}}}" for n in names
+        )
         legs += f"    links: {{{links}}}\n"
         if kind == "rotary":
             legs += f"    l1: {draw(st.floats(0.5, 1))}\n    l2: {draw(st.floats(0.8, 1.5))}\n"
         elif kind == "slider":
             legs += f"    direction: {[1.0] + [0.3] * (dim - 1)}\n    length: {draw(st.floats(1.5, 2.5))}\n"
-    names = {"point2d": ["x", "y"], "planar": ["x", "y", "psi_deg"], "point3d": ["x", "y", "z"],
-             "spatial": ["x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg"]}[platform]
+    names = {
+        "point2d": ["x", "y"],
+        "planar": ["x", "y", "psi_deg"],
+        "point3d": ["x", "y", "z"],
+        "spatial": ["x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg"],
+    }[platform]
     inertia = "0.02" if dim == 2 else "[[0.02, 0, 0], [0, 0.03, 0.001], [0, 0.001, 0.04]]"
-    text = (f"platform: {{kind: {platform}, mass: {draw(mass)}, com: {[0.05] * dim}, inertia: {inertia}}}\n"
-            f"legs:\n{legs}workspace:\n" + "".join(f"  {c}: [0, 0, 1]\n" for c in names))
+    text = (
+        f"platform: {{kind: {platform}, mass: {draw(mass)}, com: {[0.05] * dim}, inertia: {inertia}}}\n"
+        f"legs:\n{legs}workspace:\n" + "".join(f"  {c}: [0, 0, 1]\n" for c in names)
+    )
     return load_robot_text(text, "<random>")
 
 

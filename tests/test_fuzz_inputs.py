@@ -12,8 +12,28 @@ from hypothesis import strategies as st
 from rpmap.cli import main
 from tests.conftest import ROBOTS, SHIPPED
 
-NASTY_VALUES = [None, True, "text", "", float("nan"), float("inf"), -float("inf"), 1e300, -1.0, 0,
-                0.0, -0, [], [1], [1, 2, 3, 4], {}, {"a": 1}, 10**30, "1e6", "!!python/none"]
+NASTY_VALUES = [
+    None,
+    True,
+    "text",
+    "",
+    float("nan"),
+    float("inf"),
+    -float("inf"),
+    1e300,
+    -1.0,
+    0,
+    0.0,
+    -0,
+    [],
+    [1],
+    [1, 2, 3, 4],
+    {},
+    {"a": 1},
+    10**30,
+    "1e6",
+    "!!python/none",
+]
 
 
 def paths(node, prefix=()):
@@ -43,7 +63,9 @@ def mutated_robot(draw):
         path = draw(st.sampled_from(all_paths))
         parent = get_parent(doc, path)
         key = path[-1]
-        action = draw(st.sampled_from(["drop", "retype", "perturb", "duplicate", "rename", "extend"]))
+        action = draw(
+            st.sampled_from(["drop", "retype", "perturb", "duplicate", "rename", "extend"])
+        )
         try:
             value = parent[key]
         except (KeyError, IndexError, TypeError):
@@ -63,7 +85,9 @@ def mutated_robot(draw):
     return yaml.safe_dump(doc)
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(text=mutated_robot())
 def test_mutated_robot_files_exit_0_or_2_with_one_line(text, tmp_path):
     path = tmp_path / "robot.yaml"
@@ -78,9 +102,20 @@ def test_mutated_robot_files_exit_0_or_2_with_one_line(text, tmp_path):
             assert str(path) in lines[0]
 
 
-@given(tag=st.sampled_from(["!!python/object/apply:os.system ['true']", "!!python/name:os.system",
-                            "!!binary aGVsbG8=", "!!set {a, b}", "&a [*a]"]))
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    tag=st.sampled_from(
+        [
+            "!!python/object/apply:os.system ['true']",
+            "!!python/name:os.system",
+            "!!binary aGVsbG8=",
+            "!!set {a, b}",
+            "&a [*a]",
+        ]
+    )
+)
+@settings(
+    max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 def test_yaml_tags_are_refused_or_rejected_cleanly(tag, tmp_path):
     text = (ROBOTS / "planar_4rr.yaml").read_text().replace("name: planar_4rr", f"name: {tag}")
     path = tmp_path / "robot.yaml"

@@ -39,8 +39,12 @@ def fd_errors(robot, poses):
         djac = (plus.jacobian - minus.jacobian) / (2 * FD_STEP)
         jscale = np.abs(kin.jacobian[both]).max(initial=1e-300)
         hscale = np.abs(kin.hessian[both]).max(initial=1e-300)
-        jac_err = max(jac_err, np.abs(dphi[both] - kin.jacobian[both][:, :, i]).max(initial=0) / jscale)
-        hes_err = max(hes_err, np.abs(djac[both] - kin.hessian[both][:, :, :, i]).max(initial=0) / hscale)
+        jac_err = max(
+            jac_err, np.abs(dphi[both] - kin.jacobian[both][:, :, i]).max(initial=0) / jscale
+        )
+        hes_err = max(
+            hes_err, np.abs(djac[both] - kin.hessian[both][:, :, :, i]).max(initial=0) / hscale
+        )
     return jac_err, hes_err, int(ok.sum())
 
 
@@ -56,7 +60,12 @@ def closure_residual(robot, poses):
             elbow = leg.base + leg.l1 * np.stack([np.cos(phi), np.sin(phi)], -1)
             r = np.abs(np.linalg.norm(p - elbow, axis=1) - leg.l2) / leg.l2
         elif leg.kind == "slider":
-            r = np.abs(np.linalg.norm(p - leg.base - phi[:, None] * leg.direction, axis=1) - leg.length) / leg.length
+            r = (
+                np.abs(
+                    np.linalg.norm(p - leg.base - phi[:, None] * leg.direction, axis=1) - leg.length
+                )
+                / leg.length
+            )
         else:
             r = np.abs(np.linalg.norm(p - leg.base, axis=1) - phi)
         worst = max(worst, r.max(initial=0.0))
@@ -114,8 +123,12 @@ def random_robot(draw):
     n = draw(st.integers(m + 1, m + 3))
     oriented = platform in ("planar", "spatial")
     legs = "".join(leg_yaml(draw(st.sampled_from(kinds)), dim, draw, oriented) for _ in range(n))
-    names = {"point2d": ["x", "y"], "planar": ["x", "y", "psi_deg"], "point3d": ["x", "y", "z"],
-             "spatial": ["x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg"]}[platform]
+    names = {
+        "point2d": ["x", "y"],
+        "planar": ["x", "y", "psi_deg"],
+        "point3d": ["x", "y", "z"],
+        "spatial": ["x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg"],
+    }[platform]
     workspace = "".join(f"  {c}: [0, 0, 1]\n" for c in names)
     text = f"platform: {{kind: {platform}}}\nlegs:\n{legs}workspace:\n{workspace}"
     return load_robot_text(text, "<random>")
@@ -169,7 +182,9 @@ def test_spatial_rotation_convention_is_z_y_x():
 
     R = platform_rotation(PLATFORM_KINDS["spatial"], np.array([[0, 0, 0, np.pi / 2, 0, 0]]))[0]
     np.testing.assert_allclose(R @ [0, 1, 0], [0, 0, 1], atol=1e-15)
-    R = platform_rotation(PLATFORM_KINDS["spatial"], np.array([[0, 0, 0, np.pi / 2, 0, np.pi / 2]]))[0]
+    R = platform_rotation(
+        PLATFORM_KINDS["spatial"], np.array([[0, 0, 0, np.pi / 2, 0, np.pi / 2]])
+    )[0]
     # roll first (y → z), then yaw about base z leaves z alone and turns x → y
     np.testing.assert_allclose(R @ [0, 1, 0], [0, 0, 1], atol=1e-15)
     np.testing.assert_allclose(R @ [1, 0, 0], [0, 1, 0], atol=1e-15)

@@ -30,25 +30,62 @@ BAD = {
     "malformed yaml": (GOOD.replace("legs:", "legs: [", 1), "invalid YAML"),
     "unknown top key": (GOOD + "colour: red\n", "colour: unknown key"),
     "unknown leg key": (GOOD.replace("branch: 1}", "branch: 1, l3: 2}"), "legs[0].l3: unknown key"),
-    "missing key": (GOOD.replace("  - {kind: rotary, base: [0.5, 0.0], l1: 0.6, l2: 0.6}\n",
-                                 "  - {kind: rotary, base: [0.5, 0.0], l1: 0.6}\n"), "legs[1]: missing required key l2"),
-    "missing section": ("\n".join(GOOD.splitlines()[:-3]) + "\n", "workspace: missing required key"),
-    "wrong type": (GOOD.replace("l1: 0.6, l2: 0.6, branch: 1", "l1: long, l2: 0.6, branch: 1"), "legs[0].l1: must be a number"),
-    "wrong shape": (GOOD.replace("base: [0.0, 0.0]", "base: [0.0, 0.0, 1.0]"), "legs[0].base: must be a list of 2 numbers"),
-    "negative length": (GOOD.replace("l1: 0.6, l2: 0.6, branch: 1", "l1: -0.1, l2: 0.6, branch: 1"), "legs[0].l1: must be > 0"),
-    "zero length": (GOOD.replace("l1: 0.6, l2: 0.6, branch: 1", "l1: 0, l2: 0.6, branch: 1"), "legs[0].l1: must be > 0"),
+    "missing key": (
+        GOOD.replace(
+            "  - {kind: rotary, base: [0.5, 0.0], l1: 0.6, l2: 0.6}\n",
+            "  - {kind: rotary, base: [0.5, 0.0], l1: 0.6}\n",
+        ),
+        "legs[1]: missing required key l2",
+    ),
+    "missing section": (
+        "\n".join(GOOD.splitlines()[:-3]) + "\n",
+        "workspace: missing required key",
+    ),
+    "wrong type": (
+        GOOD.replace("l1: 0.6, l2: 0.6, branch: 1", "l1: long, l2: 0.6, branch: 1"),
+        "legs[0].l1: must be a number",
+    ),
+    "wrong shape": (
+        GOOD.replace("base: [0.0, 0.0]", "base: [0.0, 0.0, 1.0]"),
+        "legs[0].base: must be a list of 2 numbers",
+    ),
+    "negative length": (
+        GOOD.replace("l1: 0.6, l2: 0.6, branch: 1", "l1: -0.1, l2: 0.6, branch: 1"),
+        "legs[0].l1: must be > 0",
+    ),
+    "zero length": (
+        GOOD.replace("l1: 0.6, l2: 0.6, branch: 1", "l1: 0, l2: 0.6, branch: 1"),
+        "legs[0].l1: must be > 0",
+    ),
     "bad branch": (GOOD.replace("branch: 1}", "branch: 2}"), "legs[0].branch: must be +1 or -1"),
-    "n <= m": (GOOD.replace("  - {kind: rotary, base: [0.5, 0.5], l1: 0.6, l2: 0.6, T_max: 5}\n", ""), "needs more drives than platform coordinates"),
+    "n <= m": (
+        GOOD.replace("  - {kind: rotary, base: [0.5, 0.5], l1: 0.6, l2: 0.6, T_max: 5}\n", ""),
+        "needs more drives than platform coordinates",
+    ),
     "negative T_min": (GOOD.replace("T_min: 1.0e-6", "T_min: -1"), "drives.T_min: must be > 0"),
     "T_max below T_min": (GOOD.replace("T_max: 5}", "T_max: 1.0e-9}"), "legs[2]: T_max"),
     "nan": (GOOD.replace("k_phi: 1000", "k_phi: .nan"), "drives.k_phi: must be a finite number"),
     "unknown platform": (GOOD.replace("point2d", "hexagon"), "platform.kind: must be one of"),
-    "angle in wrong unit": ((ROBOTS / "crosshead.yaml").read_text().replace("psi_deg:", "psi:"),
-                            "workspace.psi: unknown key (allowed here: psi_deg"),
-    "grid not a triple": (GOOD.replace("x: [0.0, 0.5, 11]", "x: [0.0, 0.5]"), "workspace.x: must be [min, max, number of points]"),
-    "grid count not integer": (GOOD.replace("x: [0.0, 0.5, 11]", "x: [0.0, 0.5, 2.5]"), "workspace.x[2]: must be an integer"),
-    "python tag": (GOOD.replace("name: tiny", "name: !!python/object/apply:os.system ['echo hacked']"), "invalid YAML"),
-    "anchor on point platform": (GOOD.replace("base: [0.0, 0.0],", "base: [0.0, 0.0], anchor: [0.1, 0],"), "legs[0].anchor: a point2d platform is a point"),
+    "angle in wrong unit": (
+        (ROBOTS / "crosshead.yaml").read_text().replace("psi_deg:", "psi:"),
+        "workspace.psi: unknown key (allowed here: psi_deg",
+    ),
+    "grid not a triple": (
+        GOOD.replace("x: [0.0, 0.5, 11]", "x: [0.0, 0.5]"),
+        "workspace.x: must be [min, max, number of points]",
+    ),
+    "grid count not integer": (
+        GOOD.replace("x: [0.0, 0.5, 11]", "x: [0.0, 0.5, 2.5]"),
+        "workspace.x[2]: must be an integer",
+    ),
+    "python tag": (
+        GOOD.replace("name: tiny", "name: !!python/object/apply:os.system ['echo hacked']"),
+        "invalid YAML",
+    ),
+    "anchor on point platform": (
+        GOOD.replace("base: [0.0, 0.0],", "base: [0.0, 0.0], anchor: [0.1, 0],"),
+        "legs[0].anchor: a point2d platform is a point",
+    ),
     "top level not a mapping": ("- 1\n- 2\n", "must be a mapping"),
     "empty file": ("", "must be a mapping"),
 }
@@ -71,7 +108,9 @@ def test_bad_robot_file_is_one_line_exit_2(case, tmp_path):
 def test_python_tag_is_not_executed(tmp_path):
     marker = tmp_path / "pwned"
     path = tmp_path / "robot.yaml"
-    path.write_text(GOOD.replace("name: tiny", f"name: !!python/object/apply:os.system ['touch {marker}']"))
+    path.write_text(
+        GOOD.replace("name: tiny", f"name: !!python/object/apply:os.system ['touch {marker}']")
+    )
     CliRunner().invoke(main, ["robot", "check", str(path)])
     assert not marker.exists()
 
@@ -85,8 +124,9 @@ def test_missing_file_is_one_line(tmp_path):
 def test_real_process_exit_status_and_no_traceback(tmp_path):
     path = tmp_path / "robot.yaml"
     path.write_text(BAD["negative length"][0])
-    proc = subprocess.run([sys.executable, "-m", "rpmap", "robot", "check", str(path)],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "rpmap", "robot", "check", str(path)], capture_output=True, text=True
+    )
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     assert "legs[0].l1: must be > 0 (in m), got -0.1" in proc.stderr
@@ -130,7 +170,9 @@ def test_kinematics_json_matches_library(tmp_path):
 def test_kinematics_csv_of_many_poses(tmp_path):
     csv = tmp_path / "poses.csv"
     csv.write_text("psi_deg,x,y\n0,0.3,0.3\n45,0.3,0.25\n0,5,5\n")
-    result = CliRunner().invoke(main, ["kinematics", str(ROBOTS / "crosshead.yaml"), "--poses", str(csv), "--json"])
+    result = CliRunner().invoke(
+        main, ["kinematics", str(ROBOTS / "crosshead.yaml"), "--poses", str(csv), "--json"]
+    )
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
     assert [d["reachable"] for d in data] == [True, True, False]
@@ -139,14 +181,19 @@ def test_kinematics_csv_of_many_poses(tmp_path):
 
 @pytest.mark.parametrize("pose", ["0.1", "x=0.1,q=2", "a,b"])
 def test_bad_pose_is_one_line(pose):
-    result = CliRunner().invoke(main, ["kinematics", str(ROBOTS / "planar_3rr.yaml"), "--pose", pose])
+    result = CliRunner().invoke(
+        main, ["kinematics", str(ROBOTS / "planar_3rr.yaml"), "--pose", pose]
+    )
     assert result.exit_code == 2
     assert len(result.output.strip().splitlines()) == 1
 
 
 def test_draw_writes_an_image(tmp_path):
     out = tmp_path / "robot.png"
-    result = CliRunner().invoke(main, ["robot", "draw", str(ROBOTS / "crosshead.yaml"), "--pose", "0.3,0.3,30", "-o", str(out)])
+    result = CliRunner().invoke(
+        main,
+        ["robot", "draw", str(ROBOTS / "crosshead.yaml"), "--pose", "0.3,0.3,30", "-o", str(out)],
+    )
     assert result.exit_code == 0, result.output
     from matplotlib.image import imread
 

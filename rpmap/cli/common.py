@@ -19,7 +19,9 @@ robot_argument = click.argument("robot_file", metavar="ROBOT.yaml", type=click.P
 
 def command_line() -> str:
     """The full command line as typed (stored with every result)."""
-    return shlex.join(["rpmap", *sys.argv[1:]])
+    ctx = click.get_current_context(silent=True)
+    argv = ctx.meta.get("rpmap.argv") if ctx is not None else None
+    return shlex.join(["rpmap", *(sys.argv[1:] if argv is None else argv)])
 
 
 def open_robot(path: str) -> Robot:
@@ -36,7 +38,9 @@ def parse_pose(robot: Robot, text: str) -> np.ndarray:
             for part in parts:
                 key, value = (s.strip() for s in part.split("=", 1))
                 if key not in names:
-                    raise PoseError(f"--pose {text!r}: unknown coordinate {key!r} (coordinates: {', '.join(names)})")
+                    raise PoseError(
+                        f"--pose {text!r}: unknown coordinate {key!r} (coordinates: {', '.join(names)})"
+                    )
                 values[names.index(key)] = float(value)
         elif len(parts) == robot.m and not any("=" in p for p in parts):
             values = [float(p) for p in parts]
@@ -64,11 +68,15 @@ def read_pose_csv(robot: Robot, path: str) -> np.ndarray:
     except OSError as e:
         raise PoseError(f"{path}: cannot be read: {e.strerror}") from None
     if not rows:
-        raise PoseError(f"{path}: empty file; the first line must name the coordinates {', '.join(names)}")
+        raise PoseError(
+            f"{path}: empty file; the first line must name the coordinates {', '.join(names)}"
+        )
     header = [h.strip() for h in rows[0]]
     missing = [n for n in names if n not in header]
     if missing:
-        raise PoseError(f"{path}: line 1: the header must name {', '.join(names)}; missing {', '.join(missing)}")
+        raise PoseError(
+            f"{path}: line 1: the header must name {', '.join(names)}; missing {', '.join(missing)}"
+        )
     columns = [header.index(n) for n in names]
     poses = []
     for line, row in enumerate(rows[1:], start=2):
@@ -77,7 +85,9 @@ def read_pose_csv(robot: Robot, path: str) -> np.ndarray:
         try:
             poses.append([float(row[c]) for c in columns])
         except (ValueError, IndexError):
-            raise PoseError(f"{path}: line {line}: expected numbers in columns {', '.join(names)}, got {row}") from None
+            raise PoseError(
+                f"{path}: line {line}: expected numbers in columns {', '.join(names)}, got {row}"
+            ) from None
     if not poses:
         raise PoseError(f"{path}: no poses after the header")
     poses = np.array(poses)

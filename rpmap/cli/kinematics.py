@@ -12,10 +12,25 @@ from rpmap.kinematics import evaluate_kinematics
 
 @click.command()
 @robot_argument
-@click.option("--pose", "pose_text", metavar="V1,V2,…", help="One pose in the file's units (m, deg), coordinate order, or name=value pairs.")
-@click.option("--poses", "poses_file", metavar="FILE.csv", type=click.Path(dir_okay=False), help="Many poses: a CSV whose header names the coordinates (x, y, psi_deg, …).")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON (one object, or a list for --poses).")
-def kinematics(robot_file: str, pose_text: str | None, poses_file: str | None, as_json: bool) -> None:
+@click.option(
+    "--pose",
+    "pose_text",
+    metavar="V1,V2,…",
+    help="One pose in the file's units (m, deg), coordinate order, or name=value pairs.",
+)
+@click.option(
+    "--poses",
+    "poses_file",
+    metavar="FILE.csv",
+    type=click.Path(dir_okay=False),
+    help="Many poses: a CSV whose header names the coordinates (x, y, psi_deg, …).",
+)
+@click.option(
+    "--json", "as_json", is_flag=True, help="Print JSON (one object, or a list for --poses)."
+)
+def kinematics(
+    robot_file: str, pose_text: str | None, poses_file: str | None, as_json: bool
+) -> None:
     """Inverse kinematics at poses: reachable, Φ, J⁺ (n rows × m columns) and Hessians.
 
     Poses are read in the file's units (m, deg). J⁺ and the Hessians are given per radian for
@@ -35,30 +50,37 @@ def kinematics(robot_file: str, pose_text: str | None, poses_file: str | None, a
     }
     records = []
     for i in range(len(poses)):
-        records.append({
-            "coordinates": list(robot.coordinates),
-            "pose": poses[i],
-            "units": units,
-            "reachable": bool(kin.reachable[i]),
-            "failing_leg": None if failing[i] < 0 else int(failing[i]),
-            "conditioning": float(kin.conditioning[i]),
-            "phi": kin.phi[i],
-            "jacobian": kin.jacobian[i],
-            "hessian": kin.hessian[i],
-        })
+        records.append(
+            {
+                "coordinates": list(robot.coordinates),
+                "pose": poses[i],
+                "units": units,
+                "reachable": bool(kin.reachable[i]),
+                "failing_leg": None if failing[i] < 0 else int(failing[i]),
+                "conditioning": float(kin.conditioning[i]),
+                "phi": kin.phi[i],
+                "jacobian": kin.jacobian[i],
+                "hessian": kin.hessian[i],
+            }
+        )
     if as_json:
         echo_json(records[0] if pose_text else records)
         return
     with np.printoptions(precision=6, suppress=False, linewidth=120):
         for rec in records:
             pose_file = robot.to_file_units(rec["pose"])
-            click.echo("pose " + ", ".join(f"{n}={v:g}" for n, v in zip(robot.file_coordinate_names(), pose_file)))
+            click.echo(
+                "pose "
+                + ", ".join(f"{n}={v:g}" for n, v in zip(robot.file_coordinate_names(), pose_file))
+            )
             if not rec["reachable"]:
                 click.echo(f"  unreachable: leg {rec['failing_leg']} does not close")
                 continue
             click.echo(f"  conditioning (sigma_min/sigma_max of J+): {rec['conditioning']:.4g}")
             click.echo(f"  phi [{', '.join(robot.drive_units)}]: {rec['phi']}")
-            click.echo(f"  J+ = dphi/dX (rows: drives; columns: {', '.join(robot.coordinates)}; per m or rad):")
+            click.echo(
+                f"  J+ = dphi/dX (rows: drives; columns: {', '.join(robot.coordinates)}; per m or rad):"
+            )
             click.echo("  " + str(rec["jacobian"]).replace("\n", "\n  "))
             for k in range(robot.n):
                 click.echo(f"  Hessian of phi_{k}:")

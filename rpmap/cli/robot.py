@@ -27,13 +27,19 @@ def show(robot_file: str) -> None:
     """Print n, m, the legs, drive limits and the default grid."""
     r = open_robot(robot_file)
     click.echo(f"robot {r.name} ({robot_file})")
-    click.echo(f"  platform {r.platform.name}: m = {r.m} coordinates {', '.join(r.file_coordinate_names())}")
-    click.echo(f"  drives: n = {r.n}, redundancy n - m = {r.n - r.m}, {2 ** r.n} sign vectors")
-    click.echo("  leg  kind        base [m]                  T_min       T_max       k_phi       gear")
+    click.echo(
+        f"  platform {r.platform.name}: m = {r.m} coordinates {', '.join(r.file_coordinate_names())}"
+    )
+    click.echo(f"  drives: n = {r.n}, redundancy n - m = {r.n - r.m}, {2**r.n} sign vectors")
+    click.echo(
+        "  leg  kind        base [m]                  T_min       T_max       k_phi       gear"
+    )
     for k, leg in enumerate(r.legs):
         base = "[" + ", ".join(f"{v:.4g}" for v in leg.base) + "]"
-        click.echo(f"  {k + 1:<4} {leg.kind:<11} {base:<25} {leg.T_min:<11.4g} {leg.T_max:<11.4g} "
-                   f"{leg.k_phi:<11.4g} {leg.gear_ratio:<6.4g} [{leg.force_unit}]")
+        click.echo(
+            f"  {k + 1:<4} {leg.kind:<11} {base:<25} {leg.T_min:<11.4g} {leg.T_max:<11.4g} "
+            f"{leg.k_phi:<11.4g} {leg.gear_ratio:<6.4g} [{leg.force_unit}]"
+        )
     click.echo(f"  default grid: {int(np.prod(r.grid_shape()))} poses")
     for axis, name in zip(r.workspace, r.file_coordinate_names()):
         values = np.degrees(axis.values) if axis.angular else axis.values
@@ -43,8 +49,15 @@ def show(robot_file: str) -> None:
 
 @robot.command()
 @robot_argument
-@click.option("--pose", "pose_text", metavar="V1,V2,…", help="Pose in the file's units (m, deg); default: the centre of the default grid.")
-@click.option("-o", "--output", default="robot.png", show_default=True, help="Figure file (.png, .svg, .pdf).")
+@click.option(
+    "--pose",
+    "pose_text",
+    metavar="V1,V2,…",
+    help="Pose in the file's units (m, deg); default: the centre of the default grid.",
+)
+@click.option(
+    "-o", "--output", default="robot.png", show_default=True, help="Figure file (.png, .svg, .pdf)."
+)
 def draw(robot_file: str, pose_text: str | None, output: str) -> None:
     """Draw the mechanism at a pose, drives marked with circles."""
     from rpmap.plotting import save_figure

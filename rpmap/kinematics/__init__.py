@@ -102,8 +102,15 @@ def evaluate_kinematics(robot: Robot, poses: FloatArray, hessians: bool = True) 
         if not hessians:
             continue
         cross = c.F_phip[:, :, None] * phi_p[:, None, :]
-        phi_pp = -(c.F_pp + cross + cross.transpose(0, 2, 1)
-                   + c.F_phiphi[:, None, None] * phi_p[:, :, None] * phi_p[:, None, :]) / F_phi[:, None, None]
+        phi_pp = (
+            -(
+                c.F_pp
+                + cross
+                + cross.transpose(0, 2, 1)
+                + c.F_phiphi[:, None, None] * phi_p[:, :, None] * phi_p[:, None, :]
+            )
+            / F_phi[:, None, None]
+        )
         H_k = np.matmul(pX_k.transpose(0, 2, 1), np.matmul(phi_pp, pX_k))
         if len(angular):
             a = len(angular)
@@ -121,8 +128,15 @@ def evaluate_kinematics(robot: Robot, poses: FloatArray, hessians: bool = True) 
     if reachable.any():
         sv = np.linalg.svd(jacobian[reachable], compute_uv=False)
         conditioning[reachable] = sv[:, -1] / sv[:, 0]
-    return KinematicsResult(reachable=reachable, leg_reachable=leg_ok, phi=phi, jacobian=jacobian,
-                            hessian=hessian, conditioning=conditioning, points=p)
+    return KinematicsResult(
+        reachable=reachable,
+        leg_reachable=leg_ok,
+        phi=phi,
+        jacobian=jacobian,
+        hessian=hessian,
+        conditioning=conditioning,
+        points=p,
+    )
 
 
 __all__ = ["KinematicsResult", "as_poses", "evaluate_kinematics"]

@@ -62,7 +62,9 @@ def _rod(mass: float, inertia: float, start: tuple, end: tuple, Xd: FloatArray) 
     wd = np.einsum("pdm,pm->pd", A_w, Xd)
     w2 = np.einsum("pd,pd->p", w, w)[:, None]
     B = _cross_matrix(w, A_w) / w2[:, :, None]
-    beta = _cross(w, alpha_w) / w2 - 2 * np.einsum("pd,pd->p", w, wd)[:, None] * _cross(w, wd) / w2**2
+    beta = (
+        _cross(w, alpha_w) / w2 - 2 * np.einsum("pd,pd->p", w, wd)[:, None] * _cross(w, wd) / w2**2
+    )
     P, dim = w.shape
     if dim == 2:
         I = np.full(P, inertia)
@@ -70,6 +72,15 @@ def _rod(mass: float, inertia: float, start: tuple, end: tuple, Xd: FloatArray) 
         u = w / np.sqrt(w2)
         I = inertia * (np.eye(3) - u[:, :, None] * u[:, None, :])
     return BodyMotion(mass, I, 0.5 * (A_s + A_e), 0.5 * (a_s + a_e), B, beta)
+
+
+def _on_crank(base, r, e, de, J_k, rate, bias_phi) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(position, A, alpha) of the point at distance r along a crank turning with φ."""
+    return (
+        base + r * e,
+        r * de[:, :, None] * J_k[:, None, :],
+        r * (de * bias_phi[:, None] - e * rate[:, None] ** 2),
+    )
 
 
 def body_motions(robot: Robot, X: FloatArray, Xd: FloatArray) -> list[BodyMotion]:
@@ -83,7 +94,9 @@ def body_motions(robot: Robot, X: FloatArray, Xd: FloatArray) -> list[BodyMotion
         from rpmap.errors import PoseError
 
         bad = int(np.flatnonzero(~kin.reachable)[0])
-        raise PoseError(f"state {bad} is unreachable (leg {int(kin.first_failing_leg()[bad]) + 1} does not close)")
+        raise PoseError(
+            f"state {bad} is unreachable (leg {int(kin.first_failing_leg()[bad]) + 1} does not close)"
+        )
     angular = np.flatnonzero(robot.angular)
     Ad = Xd[:, angular]
 
@@ -110,24 +123,47 @@ def body_motions(robot: Robot, X: FloatArray, Xd: FloatArray) -> list[BodyMotion
             e = np.stack([np.cos(phi), np.sin(phi)], -1)
             de = np.stack([-np.sin(phi), np.cos(phi)], -1)
 
-            def along_crank(r: float):
-                return (leg.base + r * e, r * de[:, :, None] * J_k[:, None, :],
-                        r * (de * bias_phi[:, None] - e * rate[:, None] ** 2))
-
             if (crank := leg.links.get("crank")) is not None:
-                _, A, alpha = along_crank(0.5 * leg.l1)
-                bodies.append(BodyMotion(crank.mass, np.full(P, crank.inertia), A, alpha,
-                                         J_k[:, None, :], bias_phi[:, None]))
+                _, A, alpha = _on_crank(leg.base, 0.5 * leg.l1, e, de, J_k, rate, bias_phi)
+                bodies.append(
+                    BodyMotion(
+                        crank.mass,
+                        np.full(P, crank.inertia),
+                        A,
+                        alpha,
+                        J_k[:, None, :],
+                        bias_phi[:, None],
+                    )
+                )
             if (rod := leg.links.get("rod")) is not None:
-                bodies.append(_rod(rod.mass, rod.inertia, along_crank(leg.l1), platform_end, Xd))
+                bodies.append(
+                    _rod(
+                        rod.mass,
+                        rod.inertia,
+                        _on_crank(leg.base, leg.l1, e, de, J_k, rate, bias_phi),
+                        platform_end,
+                        Xd,
+                    )
+                )
         elif leg.kind == "slider":
             g = leg.direction
-            slider_end = (leg.base + phi[:, None] * g, g[None, :, None] * J_k[:, None, :],
-                          g[None, :] * bias_phi[:, None])
+            slider_end = (
+                leg.base + phi[:, None] * g,
+                g[None, :, None] * J_k[:, None, :],
+                g[None, :] * bias_phi[:, None],
+            )
             if (slider := leg.links.get("slider")) is not None:
                 r = 1 if dim == 2 else 3
-                bodies.append(BodyMotion(slider.mass, np.full(P, 0.0) if dim == 2 else np.zeros((P, 3, 3)),
-                                         slider_end[1], slider_end[2], np.zeros((P, r, m)), np.zeros((P, r))))
+                bodies.append(
+                    BodyMotion(
+                        slider.mass,
+                        np.full(P, 0.0) if dim == 2 else np.zeros((P, 3, 3)),
+                        slider_end[1],
+                        slider_end[2],
+                        np.zeros((P, r, m)),
+                        np.zeros((P, r)),
+                    )
+                )
             if (rod := leg.links.get("rod")) is not None:
                 bodies.append(_rod(rod.mass, rod.inertia, slider_end, platform_end, Xd))
         elif (rod := leg.links.get("rod")) is not None:
@@ -149,7 +185,7 @@ def _platform_rotation_rates(robot: Robot, X: FloatArray, Xd: FloatArray):
         B[:, 0, 2] = 1.0
         return B, np.zeros((P, 1)), np.full(P, float(body.inertia))
     # spatial, R = Rz(yaw) Ry(pitch) Rx(roll): ω = Rz Ry x̂ roll' + Rz ŷ pitch' + ẑ yaw'
-    roll, pitch, yaw = X[:, 3], X[:, 4], X[:, 5]
+    pitch, yaw = X[:, 4], X[:, 5]
     rd, pd, yd = Xd[:, 3], Xd[:, 4], Xd[:, 5]
     cy, sy, cp, sp = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch)
     zero, one = np.zeros(P), np.ones(P)
@@ -158,8 +194,10 @@ def _platform_rotation_rates(robot: Robot, X: FloatArray, Xd: FloatArray):
     e_yaw = np.stack([zero, zero, one], -1)
     B = np.zeros((P, 3, m))
     B[:, :, 3], B[:, :, 4], B[:, :, 5] = e_roll, e_pitch, e_yaw
-    de_roll = (np.stack([-cy * sp, -sy * sp, -cp], -1) * pd[:, None]
-               + np.stack([-sy * cp, cy * cp, zero], -1) * yd[:, None])
+    de_roll = (
+        np.stack([-cy * sp, -sy * sp, -cp], -1) * pd[:, None]
+        + np.stack([-sy * cp, cy * cp, zero], -1) * yd[:, None]
+    )
     de_pitch = np.stack([-cy, -sy, zero], -1) * yd[:, None]
     beta = de_roll * rd[:, None] + de_pitch * pd[:, None]
     R = platform_rotation(robot.platform, X)
@@ -167,7 +205,9 @@ def _platform_rotation_rates(robot: Robot, X: FloatArray, Xd: FloatArray):
     return B, beta, I
 
 
-def reduced_dynamic_force(robot: Robot, X: FloatArray, Xd: FloatArray, Xdd: FloatArray) -> FloatArray:
+def reduced_dynamic_force(
+    robot: Robot, X: FloatArray, Xd: FloatArray, Xdd: FloatArray
+) -> FloatArray:
     """F_D (P, m) of (A.7): N for lengths, N·m for angles; X, Ẋ, Ẍ in m, rad and per s, per s²."""
     X = as_poses(robot, X)
     Xd = np.asarray(Xd, dtype=float).reshape(X.shape)
@@ -193,6 +233,10 @@ def kinetic_energy(robot: Robot, X: FloatArray, Xd: FloatArray) -> FloatArray:
     for b in body_motions(robot, X, Xd):
         v = np.einsum("pdm,pm->pd", b.A, Xd)
         omega = np.einsum("prm,pm->pr", b.B, Xd)
-        rot = b.inertia * omega[:, 0] ** 2 if omega.shape[1] == 1 else np.einsum("pi,pij,pj->p", omega, b.inertia, omega)
+        rot = (
+            b.inertia * omega[:, 0] ** 2
+            if omega.shape[1] == 1
+            else np.einsum("pi,pij,pj->p", omega, b.inertia, omega)
+        )
         E += 0.5 * b.mass * np.einsum("pd,pd->p", v, v) + 0.5 * rot
     return E

@@ -22,11 +22,14 @@ def draw_robot(robot: Robot, pose: np.ndarray, title: str | None = None):
         p = points[k]
         color = f"C{k % 10}"
         if kin.leg_reachable[0, k]:
-            joints = leg.joints(phi[k:k + 1], p[None])
+            joints = leg.joints(phi[k : k + 1], p[None])
             chain = np.array([joints[name][0] for name in joints])
             ax.plot(*chain.T, "-o", color=color, lw=2, ms=3)
             if leg.kind == "slider":
-                lo, hi = (s if np.isfinite(s) else fallback for s, fallback in zip(leg.stroke, (0.0, max(1.0, phi[k]))))
+                lo, hi = (
+                    s if np.isfinite(s) else fallback
+                    for s, fallback in zip(leg.stroke, (0.0, max(1.0, phi[k])))
+                )
                 guide = np.array([leg.base + lo * leg.direction, leg.base + hi * leg.direction])
                 ax.plot(*guide.T, "-.", color="0.5", lw=1)
         else:

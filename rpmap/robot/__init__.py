@@ -6,6 +6,16 @@ from rpmap.robot.model import GridAxis, PlatformBody, Robot
 from rpmap.robot.platform import PLATFORM_KINDS, PlatformKind
 
 __all__ = [
-    "LEG_KINDS", "PLATFORM_KINDS", "GridAxis", "Leg", "PlatformBody", "PlatformKind", "Robot",
-    "RotaryLeg", "SliderLeg", "TelescopicLeg", "load_robot", "load_robot_text",
+    "LEG_KINDS",
+    "PLATFORM_KINDS",
+    "GridAxis",
+    "Leg",
+    "PlatformBody",
+    "PlatformKind",
+    "Robot",
+    "RotaryLeg",
+    "SliderLeg",
+    "TelescopicLeg",
+    "load_robot",
+    "load_robot_text",
 ]

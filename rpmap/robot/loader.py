@@ -34,7 +34,6 @@ from pathlib import Path
 
 import numpy as np
 
-from rpmap.errors import RobotFileError
 from rpmap.robot.legs import LEG_KINDS, LinkBody, RotaryLeg, SliderLeg, TelescopicLeg
 from rpmap.robot.model import GridAxis, PlatformBody, Robot
 from rpmap.robot.platform import PLATFORM_KINDS, PlatformKind
@@ -67,8 +66,10 @@ def load_robot_text(text: str, source: str = "<robot text>") -> Robot:
 
 def parse_robot(data: object, text: str, source: str) -> Robot:
     root = Node(data, source)
-    top = root.mapping({"name", "description", "platform", "drives", "legs", "workspace"},
-                       required={"platform", "legs", "workspace"})
+    top = root.mapping(
+        {"name", "description", "platform", "drives", "legs", "workspace"},
+        required={"platform", "legs", "workspace"},
+    )
     name = top["name"].string() if "name" in top else Path(source).stem
     if "description" in top:
         top["description"].string()
@@ -83,8 +84,15 @@ def parse_robot(data: object, text: str, source: str) -> Robot:
             f"got n = {len(legs)} legs for m = {kind.m} ({', '.join(kind.coordinates)})"
         )
     workspace = _workspace(top["workspace"], kind)
-    return Robot(name=name, platform=kind, legs=legs, workspace=workspace, platform_body=body,
-                 source=source, text=text)
+    return Robot(
+        name=name,
+        platform=kind,
+        legs=legs,
+        workspace=workspace,
+        platform_body=body,
+        source=source,
+        text=text,
+    )
 
 
 def _platform(node: Node) -> tuple[PlatformKind, PlatformBody]:
@@ -101,9 +109,12 @@ def _platform(node: Node) -> tuple[PlatformKind, PlatformBody]:
             rows = inode.value if isinstance(inode.value, list) else None
             if rows is None or len(rows) != 3:
                 raise inode.error(f"must be a 3x3 list (kg m^2), got {inode.value!r}")
-            inertia = np.array([
-                Node(r, inode.path, inode.child_path(i)).vector(3, "kg m^2") for i, r in enumerate(rows)
-            ])
+            inertia = np.array(
+                [
+                    Node(r, inode.path, inode.child_path(i)).vector(3, "kg m^2")
+                    for i, r in enumerate(rows)
+                ]
+            )
             if not np.allclose(inertia, inertia.T) or np.linalg.eigvalsh(inertia).min() < -1e-12:
                 raise inode.error("must be symmetric positive semi-definite (kg m^2)")
     return kind, PlatformBody(mass=mass, com=com, inertia=inertia)
@@ -163,13 +174,18 @@ def _leg(node: Node, kind: PlatformKind, defaults: dict[str, float]):
     common = dict(base=base, anchor=anchor, links=links, **drives)
     if leg_kind == "rotary":
         if kind.dim != 2:
-            raise fields["kind"].error(f"rotary legs are planar; a {kind.name} platform needs slider or telescopic legs")
+            raise fields["kind"].error(
+                f"rotary legs are planar; a {kind.name} platform needs slider or telescopic legs"
+            )
         for key in ("l1", "l2"):
             if key not in fields:
                 raise node.error(f"missing required key {key} (m) for a rotary leg")
-        return RotaryLeg(**common, l1=fields["l1"].number("m", positive=True),
-                         l2=fields["l2"].number("m", positive=True),
-                         branch=_branch(fields["branch"]) if "branch" in fields else 1)
+        return RotaryLeg(
+            **common,
+            l1=fields["l1"].number("m", positive=True),
+            l2=fields["l2"].number("m", positive=True),
+            branch=_branch(fields["branch"]) if "branch" in fields else 1,
+        )
     if leg_kind == "slider":
         for key in ("direction", "length"):
             if key not in fields:
@@ -178,20 +194,29 @@ def _leg(node: Node, kind: PlatformKind, defaults: dict[str, float]):
         norm = np.linalg.norm(direction)
         if norm == 0:
             raise fields["direction"].error("must be a non-zero vector")
-        return SliderLeg(**common, direction=direction / norm,
-                         length=fields["length"].number("m", positive=True),
-                         branch=_branch(fields["branch"]) if "branch" in fields else -1,
-                         stroke=_stroke(fields["stroke"], (-np.inf, np.inf)) if "stroke" in fields else (-np.inf, np.inf))
-    return TelescopicLeg(**common,
-                         stroke=_stroke(fields["stroke"], (0, np.inf)) if "stroke" in fields else (0.0, np.inf))
+        return SliderLeg(
+            **common,
+            direction=direction / norm,
+            length=fields["length"].number("m", positive=True),
+            branch=_branch(fields["branch"]) if "branch" in fields else -1,
+            stroke=_stroke(fields["stroke"], (-np.inf, np.inf))
+            if "stroke" in fields
+            else (-np.inf, np.inf),
+        )
+    return TelescopicLeg(
+        **common,
+        stroke=_stroke(fields["stroke"], (0, np.inf)) if "stroke" in fields else (0.0, np.inf),
+    )
 
 
 def _links(node: Node, names: tuple[str, ...]) -> dict[str, LinkBody]:
     out = {}
     for name, sub in node.mapping(set(names)).items():
         f = sub.mapping({"mass", "inertia"}, required={"mass"})
-        out[name] = LinkBody(mass=f["mass"].number("kg", nonnegative=True),
-                             inertia=f["inertia"].number("kg m^2", nonnegative=True) if "inertia" in f else 0.0)
+        out[name] = LinkBody(
+            mass=f["mass"].number("kg", nonnegative=True),
+            inertia=f["inertia"].number("kg m^2", nonnegative=True) if "inertia" in f else 0.0,
+        )
     return out
 
 
@@ -209,7 +234,9 @@ def grid_axis(node: Node, coordinate: str, angular: bool) -> GridAxis:
     unit = "deg" if angular else "m"
     value = node.value
     if not isinstance(value, list) or len(value) != 3:
-        raise node.error(f"must be [min, max, number of points] (min, max in {unit}), got {value!r}")
+        raise node.error(
+            f"must be [min, max, number of points] (min, max in {unit}), got {value!r}"
+        )
     lo = Node(value[0], node.path, node.child_path(0)).number(unit)
     hi = Node(value[1], node.path, node.child_path(1)).number(unit)
     num = Node(value[2], node.path, node.child_path(2)).integer(minimum=1, maximum=MAX_AXIS_POINTS)

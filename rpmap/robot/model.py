@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rpmap.robot.legs import LinkBody, Leg
+from rpmap.robot.legs import Leg, LinkBody
 from rpmap.robot.platform import PlatformKind
 
 

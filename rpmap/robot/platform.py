@@ -115,8 +115,9 @@ def anchor_points(
     # spatial: R = Rz(yaw) Ry(pitch) Rx(roll); derivative orders per factor
     angles = poses[:, 3:6]
     orders_needed = 3 if second else 2
-    factors = [[_axis_rotation(angles[:, a], a, order) for order in range(orders_needed)]
-               for a in range(3)]
+    factors = [
+        [_axis_rotation(angles[:, a], a, order) for order in range(orders_needed)] for a in range(3)
+    ]
 
     def rotated_anchors(orders: tuple[int, int, int]) -> FloatArray:
         rx, ry, rz = (factors[a][orders[a]] for a in range(3))
@@ -145,6 +146,8 @@ def platform_rotation(kind: PlatformKind, poses: FloatArray) -> FloatArray:
     if kind.name == "spatial":
         a = poses[:, 3:6]
         return (
-            _axis_rotation(a[:, 2], 2, 0) @ _axis_rotation(a[:, 1], 1, 0) @ _axis_rotation(a[:, 0], 0, 0)
+            _axis_rotation(a[:, 2], 2, 0)
+            @ _axis_rotation(a[:, 1], 1, 0)
+            @ _axis_rotation(a[:, 0], 0, 0)
         )
     return np.broadcast_to(np.eye(kind.dim), (P, kind.dim, kind.dim)).copy()

@@ -76,7 +76,8 @@ class Node:
                 raise self.error(f"keys must be strings, got {_describe(key)}")
             if key not in allowed:
                 raise RobotFileError(
-                    self.path, self.child_path(key),
+                    self.path,
+                    self.child_path(key),
                     f"unknown key (allowed here: {', '.join(sorted(allowed))})",
                 )
         for key in sorted(required):
@@ -97,8 +98,14 @@ class Node:
             raise self.error(f"must be one of {', '.join(choices)}, got {self.value!r}")
         return self.value
 
-    def number(self, unit: str = "", *, positive: bool = False, nonnegative: bool = False,
-               allow_inf: bool = False) -> float:
+    def number(
+        self,
+        unit: str = "",
+        *,
+        positive: bool = False,
+        nonnegative: bool = False,
+        allow_inf: bool = False,
+    ) -> float:
         value = self.value
         if isinstance(value, str) and _YAML11_FLOAT.fullmatch(value.strip()):
             # YAML 1.1 (PyYAML) reads 1e6 and 1.0e6 as strings; every user means a number.
@@ -128,7 +135,9 @@ class Node:
 
     def vector(self, length: int, unit: str = "") -> np.ndarray:
         if not isinstance(self.value, list) or len(self.value) != length:
-            raise self.error(f"must be a list of {length} numbers{_unit(unit)}, got {_describe(self.value)}")
+            raise self.error(
+                f"must be a list of {length} numbers{_unit(unit)}, got {_describe(self.value)}"
+            )
         return np.array(
             [Node(v, self.path, self.child_path(i)).number(unit) for i, v in enumerate(self.value)]
         )
