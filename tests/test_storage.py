@@ -54,6 +54,13 @@ def fake_kinematics(robot, poses):
     return FakeKinematics(reachable, J, cond)
 
 
+def periodic_kinematics(robot, poses):
+    """The fake robot with y = 0.4 + 0.55 sin(angle): periodic in the second coordinate."""
+    mapped = poses.copy()
+    mapped[:, 1] = 0.4 + 0.55 * np.sin(poses[:, 1])
+    return fake_kinematics(robot, mapped)
+
+
 class FailingKinematics:
     """Kinematics that 'crash' (interrupt the run) at poses with x >= x_fail."""
 
@@ -281,3 +288,23 @@ def test_masked_poses_never_tested():
     masked = ~chunk.reachable | chunk.singular
     assert masked.any() and chunk.singular.any()
     assert not chunk.good[masked].any() and not chunk.undecided[masked].any()
+
+
+def test_wrapping_axis_stored_and_used_for_areas(tmp_path):
+    # the fake kinematics reads y as a number; declaring it a full-turn angle (-180..180 deg,
+    # duplicate end point dropped) must store wraps=True and label areas across the seam
+    x = make_axis("x", np.linspace(0.0, 1.0, 15), False)
+    turn = make_axis("y", np.radians(np.linspace(-180, 180, 37)), True)
+    assert turn.wraps and turn.values.size == 36
+    mf = run(tmp_path / "wrap.areas.h5", axes=(x, turn), evaluate=periodic_kinematics)
+    assert mf.wraps == (False, True) and mf.axes[1][2] == "deg"
+    np.testing.assert_allclose(mf.axes[1][1], np.arange(-180, 180, 10), atol=1e-9)
+    from rpmap.areas import label_areas
+
+    merged = 0
+    for k in range(8):
+        labels, count = label_areas(mf.good(k), (False, True))
+        np.testing.assert_array_equal(mf.labels(k), labels)
+        assert mf.n_areas[k] == count
+        merged += label_areas(mf.good(k), (False, False))[1] - count
+    assert merged > 0  # some area does cross the seam

@@ -19,6 +19,12 @@ COMMANDS: list[tuple[str, str]] = [
     ("rpmap.cli.robot", "robot"),
     ("rpmap.cli.kinematics", "kinematics"),
     ("rpmap.cli.plot", "plot"),
+    ("rpmap.cli.areas", "areas"),
+    ("rpmap.cli.areas", "export"),
+    ("rpmap.cli.areas", "compare"),
+    ("rpmap.cli.stiffness", "stiffness"),
+    ("rpmap.cli.capacity", "capacity"),
+    ("rpmap.cli.trajectory", "trajectory"),
 ]
 
 
@@ -42,6 +48,13 @@ class LazyGroup(click.Group):
 class RpmapGroup(LazyGroup):
     """The root group: turns RpmapError into one line and exit status 2."""
 
+    def make_context(self, info_name, args, parent=None, **extra):
+        argv = list(args)
+        ctx = super().make_context(info_name, args, parent=parent, **extra)
+        # the command line as typed, stored with every result (sys.argv is wrong under CliRunner)
+        ctx.meta["rpmap.argv"] = argv
+        return ctx
+
     def invoke(self, ctx: click.Context):
         try:
             return super().invoke(ctx)
@@ -50,7 +63,9 @@ class RpmapGroup(LazyGroup):
             sys.exit(2)
 
 
-@click.group(cls=RpmapGroup, commands_spec=COMMANDS, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(
+    cls=RpmapGroup, commands_spec=COMMANDS, context_settings={"help_option_names": ["-h", "--help"]}
+)
 @click.version_option(__version__, prog_name="rpmap")
 def main() -> None:
     """Anti-backlash maps, drive forces and active stiffness of redundant parallel robots."""

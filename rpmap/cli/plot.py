@@ -8,6 +8,13 @@ from rpmap.cli import LazyGroup
 
 # (module, attribute) of every plot sub-command.
 PLOTS: list[tuple[str, str]] = [
+    ("rpmap.cli.plot_areas", "areas"),
+    ("rpmap.cli.plot_areas", "slices"),
+    ("rpmap.cli.plot_areas", "volume"),
+    ("rpmap.cli.plot_areas", "coverage"),
+    ("rpmap.cli.plot_capacity", "capacity"),
+    ("rpmap.cli.plot_stiffness", "stiffness"),
+    ("rpmap.cli.plot_trajectory", "trajectory"),
 ]
 
 

@@ -1,0 +1,224 @@
+"""``rpmap capacity``: anti-backlash load capacity margins over the workspace grid."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+import numpy as np
+
+from rpmap.cli.common import command_line, robot_argument
+from rpmap.errors import PoseError
+
+
+def parse_floats(text: str, what: str, counts: tuple[int, ...]) -> np.ndarray:
+    """``"1,2,3"`` → array; its length must be one of ``counts``."""
+    parts = [p for p in text.replace(" ", ",").split(",") if p.strip()]
+    try:
+        values = np.array([float(p) for p in parts], dtype=float)
+    except ValueError:
+        raise PoseError(f"{what} {text!r}: not a list of numbers") from None
+    if values.size not in counts:
+        want = " or ".join(str(c) for c in counts)
+        raise PoseError(f"{what} {text!r}: expected {want} values, got {values.size}")
+    if not np.all(np.isfinite(values)):
+        raise PoseError(f"{what} {text!r}: values must be finite")
+    return values
+
+
+def capacity_options(f):
+    """The load options shared by ``rpmap capacity`` (and meant for ``rpmap areas --capacity``)."""
+    options = [
+        click.option(
+            "--load",
+            "load_text",
+            metavar="F1,…,Fm",
+            default=None,
+            help="Required load F_e on the platform (N; N·m for angles) [default: 0].",
+        ),
+        click.option(
+            "--load-box",
+            "box_text",
+            metavar="B | B1,…,Bm",
+            default=None,
+            help="Also every load within ±B of F_e (half-widths, N / N·m).",
+        ),
+        click.option(
+            "--load-ball",
+            "ball",
+            type=float,
+            default=0.0,
+            show_default=True,
+            help="Also every load within this radius of F_e (weighted norm).",
+        ),
+        click.option(
+            "--weights",
+            "weights_text",
+            metavar="W | W1,…,Wm",
+            default=None,
+            help="Margin measured in |diag(W) F|: e.g. 1 for forces, 1/length (1/m) "
+            "for moments, to make N and N·m comparable [default: 1].",
+        ),
+    ]
+    for option in reversed(options):
+        f = option(f)
+    return f
+
+
+def load_and_weights(robot, load_text, box_text, ball, weights_text):
+    """(LoadSet, weights (m,)) from the capacity options."""
+    from rpmap.capacity import LoadSet
+
+    m = robot.m
+    F = np.zeros(m) if load_text is None else parse_floats(load_text, "--load", (m,))
+    box = (
+        None
+        if box_text is None
+        else np.broadcast_to(parse_floats(box_text, "--load-box", (1, m)), (m,)).copy()
+    )
+    if box is not None and np.any(box < 0):
+        raise PoseError(f"--load-box {box_text!r}: half-widths must be >= 0")
+    if not (np.isfinite(ball) and ball >= 0):
+        raise PoseError(f"--load-ball must be finite and >= 0, got {ball}")
+    w = (
+        np.ones(m)
+        if weights_text is None
+        else np.broadcast_to(parse_floats(weights_text, "--weights", (1, m)), (m,)).copy()
+    )
+    if np.any(w <= 0):
+        raise PoseError(f"--weights {weights_text!r}: weights must be > 0")
+    return LoadSet(F=F, ball=float(ball), box=box), w
+
+
+def summary_lines(cf, limit: int = 10) -> list[str]:
+    """Plain-text summary of a capacity file: tested poses, payload reserve, best sign vectors."""
+    tested = cf.reachable & ~cf.singular
+    best = cf.best_margin[tested]
+    n_tested = int(tested.sum())
+    lines = [
+        f"{cf.attrs.get('robot_name', '')}: {int(np.prod(cf.shape))} poses, "
+        f"{int(cf.reachable.sum())} reachable, {n_tested} tested; margin unit {cf.unit}",
+    ]
+    if n_tested == 0:
+        return [*lines, "no pose was tested"]
+    finite = best[np.isfinite(best)]
+    positive = int(np.count_nonzero(best > 0))
+    lines.append(
+        f"best margin > 0 (some sign vector holds the load with reserve) at {positive} poses "
+        f"({positive / n_tested:.1%} of tested)"
+    )
+    if finite.size:
+        lines.append(
+            f"best margin: min {finite.min():.6g}, median {np.median(finite):.6g}, "
+            f"max {finite.max():.6g} {cf.unit}"
+        )
+    signs = cf.best_sign[tested]
+    signs = signs[signs >= 0]
+    if signs.size:
+        counts = np.bincount(signs, minlength=len(cf.sign_strings))
+        order = np.argsort(-counts, kind="stable")
+        lines.append("sign vectors most often best (poses, share of tested):")
+        for k in order[:limit]:
+            if counts[k] == 0:
+                break
+            lines.append(f"  {cf.sign_strings[k]}  {counts[k]:>8d}  {counts[k] / n_tested:6.1%}")
+    return lines
+
+
+@click.command()
+@robot_argument
+@click.option(
+    "--grid",
+    "grids",
+    multiple=True,
+    metavar="NAME=LO:HI:NUM",
+    help="Replace one workspace axis (angles in deg); repeatable.",
+)
+@capacity_options
+@click.option(
+    "--t-max",
+    "t_max_text",
+    metavar="T | T1,…,Tn",
+    default=None,
+    help="Drive force bounds T_max (N, N·m) instead of the robot file's; where T_max "
+    "is infinite MAX_FORCE_RATIO·T_min is used, which makes margins arbitrary.",
+)
+@click.option(
+    "--singular-threshold",
+    type=float,
+    default=1e-3,
+    show_default=True,
+    help="Reachable poses with sigma_min/sigma_max of J+ below this are not evaluated.",
+)
+@click.option(
+    "--chunk-size",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Poses per block [default: 4096].",
+)
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Capacity file [default: <robot stem>.capacity.h5 in the current directory].",
+)
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar and no notes.")
+def capacity(
+    robot_file,
+    grids,
+    load_text,
+    box_text,
+    ball,
+    weights_text,
+    t_max_text,
+    singular_threshold,
+    chunk_size,
+    output,
+    quiet,
+) -> None:
+    """Anti-backlash load capacity of ROBOT.yaml over its workspace grid.
+
+    For every pose and sign vector s, the capacity margin: how much load (N, N·m, or weighted)
+    can be added in any direction to the required loads while T_min <= D(s) T_a <= T_max still
+    produces them (distance to the facets of the wrench zonotope); negative where the loads
+    cannot be produced with s. Also the best sign vector per pose and its margin, the
+    backlash-free payload reserve. Results go to an HDF5 file (plot: rpmap plot capacity).
+    """
+    from rpmap.capacity import map_capacity
+    from rpmap.grid import build_axes
+    from rpmap.robot import load_robot
+
+    if not singular_threshold >= 0:
+        raise PoseError(f"--singular-threshold must be >= 0, got {singular_threshold}")
+    robot = load_robot(robot_file)
+    axes = build_axes(robot.coordinates, robot.angular, robot.workspace, grids)
+    load, weights = load_and_weights(robot, load_text, box_text, ball, weights_text)
+    T_max = robot.T_max
+    if t_max_text is not None:
+        T_max = np.broadcast_to(
+            parse_floats(t_max_text, "--t-max", (1, robot.n)), (robot.n,)
+        ).copy()
+    if not quiet and not np.all(np.isfinite(T_max)):
+        click.echo(
+            "note: T_max is infinite for some drives; MAX_FORCE_RATIO*T_min is used there "
+            "and the margins scale with it (give --t-max for a capacity in N)",
+            err=True,
+        )
+    out = Path(output) if output else Path(f"{Path(robot_file).stem}.capacity.h5")
+    cf = map_capacity(
+        robot,
+        axes,
+        str(out),
+        load=load,
+        weights=weights,
+        T_max=T_max,
+        singular_threshold=singular_threshold,
+        chunk_size=chunk_size,
+        command=command_line(),
+        progress=not quiet,
+    )
+    for line in summary_lines(cf):
+        click.echo(line)
+    if not quiet:
+        click.echo(f"wrote {out}", err=True)
