@@ -105,6 +105,7 @@ def evaluate_chunk(
     bounds: Any,
     singular_threshold: float,
     evaluate: Callable[[Any, np.ndarray], Any] | None = None,
+    capacity: dict[str, Any] | None = None,
 ) -> ChunkResult:
     """Compute one chunk of a map (runs in a worker process).
 
@@ -125,6 +126,9 @@ def evaluate_chunk(
         Kinematics, ``evaluate(robot, poses (P, m)) -> result`` with ``reachable`` (P,),
         ``jacobian`` (P, n, m), ``conditioning`` (P,); default
         :func:`rpmap.kinematics.evaluate_kinematics`.
+    capacity
+        ``{"load": LoadSet | None, "weights": (m,) | None}`` to compute capacity margins too
+        (:func:`rpmap.capacity.capacity_for_chunk`), or None.
 
     Returns
     -------
@@ -162,6 +166,15 @@ def evaluate_chunk(
             )
         good[tested] = g & ~u  # an undecided test is never "good"
         undecided[tested] = u
+    margins = None
+    if capacity is not None:
+        from rpmap.capacity import capacity_for_chunk
+        from rpmap.signs import sign_matrix
+
+        margins = capacity_for_chunk(
+            robot, kin.jacobian, sign_matrix(n), capacity["load"], capacity["weights"],
+            tested=tested, T_min=bounds.T_min, T_max=bounds.T_max,
+        )
     return ChunkResult(
         index=int(chunk_index),
         reachable=reachable,
@@ -169,7 +182,18 @@ def evaluate_chunk(
         singular=singular,
         good=np.packbits(good, axis=-1, bitorder="little"),
         undecided=np.packbits(undecided, axis=-1, bitorder="little"),
+        capacity=margins,
     )
+
+
+def _capacity_header(robot: Any, capacity: dict[str, Any]) -> dict[str, Any]:
+    """The /capacity/margin attributes as plain JSON values (stored and compared on --resume)."""
+    import json
+
+    from rpmap.capacity import capacity_attrs
+
+    attrs = capacity_attrs(tuple(robot.angular), capacity["load"], capacity["weights"])
+    return json.loads(json.dumps(attrs, default=lambda o: np.asarray(o).tolist()))
 
 
 def map_areas(
@@ -185,6 +209,7 @@ def map_areas(
     progress: bool = False,
     command: str = "",
     evaluate: Callable[[Any, np.ndarray], Any] | None = None,
+    capacity: dict[str, Any] | None = None,
 ) -> MapFile:
     """Compute the anti-backlash map of ``robot`` over a grid and write it to ``out_path``.
 
@@ -216,6 +241,9 @@ def map_areas(
         Full command line, stored as an attribute.
     evaluate
         Kinematics override (tests); default :func:`rpmap.kinematics.evaluate_kinematics`.
+    capacity
+        ``{"load": LoadSet | None, "weights": (m,) | None}``: also map the capacity margins of
+        every sign vector into /capacity (issue 8), or None.
 
     Returns
     -------
@@ -249,6 +277,7 @@ def map_areas(
         chunk_size=int(chunk_size),
         axes=tuple(axes),
         command=command,
+        capacity=None if capacity is None else _capacity_header(robot, capacity),
     )
     writer = resume_map(out_path, header) if resume else create_map(out_path, header)
     try:
@@ -271,7 +300,8 @@ def map_areas(
             if pending:
                 tasks = (
                     delayed(evaluate_chunk)(
-                        robot, axes, chunk_size, k, engine, bounds, singular_threshold, evaluate
+                        robot, axes, chunk_size, k, engine, bounds, singular_threshold, evaluate,
+                        capacity,
                     )
                     for k in pending
                 )

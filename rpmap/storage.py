@@ -102,6 +102,7 @@ class MapHeader:
     axes: tuple[MapAxis, ...]
     command: str = ""
     rpmap_version: str = field(default="")
+    capacity: dict[str, Any] | None = None  # JSON-able attrs of /capacity/margin, when mapped
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -158,6 +159,7 @@ def _root_attrs(header: MapHeader) -> dict[str, Any]:
         "n_signs": int(header.n_signs),
         "chunk_size": int(header.chunk_size),
         "axes": np.array([a.name for a in header.axes], dtype=h5_string_dtype()),
+        "capacity": json.dumps(header.capacity, sort_keys=True) if header.capacity else "",
     }
 
 
@@ -224,6 +226,7 @@ class ChunkResult:
     singular: np.ndarray
     good: np.ndarray
     undecided: np.ndarray
+    capacity: dict[str, np.ndarray] | None = None  # rpmap.capacity.capacity_for_chunk output
 
 
 class MapWriter:
@@ -257,6 +260,10 @@ class MapWriter:
         f["work/singular"][start:stop] = chunk.singular
         f["result/good"][start:stop] = chunk.good
         f["result/undecided"][start:stop] = chunk.undecided
+        if chunk.capacity is not None:
+            from rpmap.storage_capacity import write_capacity_rows
+
+            write_capacity_rows(f, start, chunk.capacity)
         f.flush()
         f["result/chunk_done"][chunk.index] = True
         f.flush()
@@ -309,6 +316,8 @@ class MapWriter:
             for key, value in _root_attrs(h).items():
                 out.attrs[key] = value
             out.attrs["started"] = src.attrs["started"]
+            if "capacity" in src:
+                src.copy(src["capacity"], out, name="capacity")
             out.attrs["complete"] = False
             _write_grid(out, h.axes)
             poses = out.create_group("poses")
@@ -445,6 +454,10 @@ def create_map(out_path: str | os.PathLike, header: MapHeader) -> MapWriter:
     res.create_dataset("good", shape=(P, B), dtype=np.uint8, chunks=row_chunk, fillvalue=0)
     res.create_dataset("undecided", shape=(P, B), dtype=np.uint8, chunks=row_chunk, fillvalue=0)
     res.create_dataset("chunk_done", data=np.zeros(header.n_chunks, dtype=bool))
+    if header.capacity is not None:
+        from rpmap.storage_capacity import create_capacity_group
+
+        create_capacity_group(f, P, header.n_signs, header.capacity)
     f.flush()
     return MapWriter(out_path, header, f)
 
@@ -469,6 +482,7 @@ def _header_from_attrs(f, where: str) -> MapHeader:
             axes=_read_grid(f, where),
             command=_text(a["command"]),
             rpmap_version=_text(a["rpmap_version"]),
+            capacity=json.loads(_text(a["capacity"])) if _text(a.get("capacity", "")) else None,
         )
     except (KeyError, ValueError, TypeError) as e:
         raise ResultFileError(f"{where}: damaged or foreign map file ({e})") from e
@@ -481,6 +495,8 @@ def _header_differences(a: MapHeader, b: MapHeader) -> list[str]:
             diffs.append(key)
     if json.dumps(a.tolerances, sort_keys=True) != json.dumps(b.tolerances, sort_keys=True):
         diffs.append("tolerances")
+    if json.dumps(a.capacity, sort_keys=True) != json.dumps(b.capacity, sort_keys=True):
+        diffs.append("capacity (--load, --weights)")
     for key in ("T_min", "T_max"):
         x, y = np.asarray(getattr(a, key)), np.asarray(getattr(b, key))
         if x.shape != y.shape or not np.array_equal(x, y):

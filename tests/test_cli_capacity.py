@@ -220,3 +220,22 @@ def test_capacity_group_in_an_areas_map_agrees_with_its_good_bits(tmp_path):
     some_good = np.any([mf.good(k) for k in range(mf.n_signs)], axis=0)
     t = mf.reachable & ~mf.singular
     np.testing.assert_array_equal(some_good[t], cf.best_margin[t] > 0)
+
+
+def test_areas_with_capacity_stores_margins_that_agree_with_the_good_bits(tmp_path):
+    """``rpmap areas --capacity``: margin > 0 at no load exactly where the sign vector is good,
+    and a resumed run with another --load is refused."""
+    from rpmap.storage import read_map
+
+    robot = Path(__file__).resolve().parent.parent / "robots" / "planar_3rr.yaml"
+    out = tmp_path / "m.h5"
+    args = ["areas", str(robot), "--grid", "x=-0.3:0.3:9", "--grid", "y=-0.3:0.3:9", "-o", str(out)]
+    result = CliRunner().invoke(main, [*args, "--capacity", "-q", "-j", "1"])
+    assert result.exit_code == 0, result.output
+    mf, cf = read_map(out), read_capacity(out)
+    tested = mf.reachable & ~mf.singular
+    for k in range(mf.n_signs):
+        margin = cf.margin(k)
+        assert np.array_equal(mf.good(k)[tested], margin[tested] > 0)
+    refused = CliRunner().invoke(main, [*args, "--load", "1,2", "-q"])
+    assert refused.exit_code == 2 and "--capacity" in refused.output

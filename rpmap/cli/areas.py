@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-import shlex
 import sys
 from pathlib import Path
 
 import click
 
+from rpmap.cli.capacity import capacity_options
+from rpmap.cli.common import command_line
+
 ENGINE_NAMES = ("nullspace", "qp", "lp")
-
-
-def _command_line() -> str:
-    return " ".join(shlex.quote(a) for a in sys.argv)
 
 
 def _format_bytes(n: int) -> str:
@@ -100,6 +98,13 @@ def summary_text(mf, limit: int = 20) -> str:
 )
 @click.option("--resume", is_flag=True, help="Continue the unfinished OUTPUT.partial of a run.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar and no preamble.")
+@click.option(
+    "--capacity",
+    "with_capacity",
+    is_flag=True,
+    help="Also map the capacity margin of every sign vector (the load reserve, see rpmap capacity).",
+)
+@capacity_options
 def areas(
     robot_file: str,
     engine: str,
@@ -111,6 +116,11 @@ def areas(
     singular_threshold: float,
     resume: bool,
     quiet: bool,
+    with_capacity: bool,
+    load_text: str | None,
+    box_text: str | None,
+    ball: float,
+    weights_text: str | None,
 ) -> None:
     """Map the anti-backlash areas of ROBOT_FILE over its workspace grid.
 
@@ -133,6 +143,14 @@ def areas(
     axes = build_axes(robot.coordinates, robot.angular, robot.workspace, grids)
     feasibility_engine = _make_engine(engine, solver)
     bounds = DriveBounds(robot.T_min, robot.T_max)
+    capacity = None
+    if with_capacity:
+        from rpmap.cli.capacity import load_and_weights
+
+        load, weights = load_and_weights(robot, load_text, box_text, ball, weights_text)
+        capacity = {"load": load, "weights": weights}
+    elif load_text or box_text or ball or weights_text:
+        raise PoseError("--load, --load-box, --load-ball and --weights need --capacity")
     out = Path(output) if output else Path(f"{Path(robot_file).stem}.areas.h5")
     shape = grid_shape(axes)
     if not quiet:
@@ -158,7 +176,8 @@ def areas(
             out_path=out,
             resume=resume,
             progress=not quiet,
-            command=_command_line(),
+            command=command_line(),
+            capacity=capacity,
         )
     except KeyboardInterrupt:
         click.echo(
@@ -167,6 +186,11 @@ def areas(
         )
         sys.exit(130)
     click.echo(summary_text(mf))
+    if capacity is not None:
+        from rpmap.cli.capacity import summary_lines
+        from rpmap.storage_capacity import read_capacity
+
+        click.echo("\n".join(summary_lines(read_capacity(out))))
     if not quiet:
         click.echo(f"wrote {out}", err=True)
 
