@@ -1,7 +1,7 @@
 """Figures of stiffness result files (``rpmap stiffness control -o``): thesis Figs. 5.1 and 5.4.
 
-- :func:`plot_stiffness_map`: for a result over a 2-D grid, the surfaces of k_a11 and k_p11 over
-  the grid side by side (Fig. 5.4: active against passive stiffness).
+- :func:`plot_stiffness_map`: for a result over a 2-D grid, maps of k_a11 and k_p11 and of their
+  ratio, log-scaled where they differ by orders of magnitude (Fig. 5.4: active against passive).
 - :func:`plot_directional_surface`: for a result on a circle (``--circle``) with sampled directions
   (``--directions`` or ``--sweep``), K_S over position angle on the circle × direction angle, with
   the maximised K_S along the task's direction drawn as thick vertical lines (Fig. 5.1).
@@ -17,12 +17,22 @@ from rpmap.errors import ResultFileError
 from rpmap.plotting import new_figure, save_figure
 from rpmap.storage_stiffness import StiffnessFile
 
+#: Active and passive stiffness differ by orders of magnitude when their ratio exceeds this:
+#: the map then uses logarithmic colour scales.
+LOG_SCALE_RATIO = 100.0
+
 
 def plot_stiffness_map(sf: StiffnessFile, out: str | Path, entry: tuple[int, int] = (0, 0)) -> Path:
-    """Surfaces of the active and passive stiffness entry ``entry`` (default k_11) over the grid.
+    """Maps of the active and passive stiffness entry ``entry`` (default k_11) over the grid
+    (thesis Fig. 5.4), and of their ratio in orders of magnitude.
 
+    Colour scales are logarithmic where the values span more than :data:`LOG_SCALE_RATIO`
+    (symmetric-logarithmic for the active stiffness, which can be negative).
     Raises ResultFileError unless the file holds a 2-D grid.
     """
+    from matplotlib import colormaps
+    from matplotlib.colors import LogNorm, Normalize, SymLogNorm
+
     shape = sf.shape
     axes = sf.attrs.get("axes")
     if shape is None or len(shape) != 2:
@@ -31,27 +41,50 @@ def plot_stiffness_map(sf: StiffnessFile, out: str | Path, entry: tuple[int, int
         )
     i, j = entry
     names = [str(a) for a in axes]
-    gx = sf.data[f"grid/{names[0]}"]
-    gy = sf.data[f"grid/{names[1]}"]
-    X, Y = np.meshgrid(gx, gy, indexing="ij")
-    ka = sf.data["result/K_Xa"][:, i, j].reshape(shape)
-    kp = sf.data["result/K_Xp"][:, i, j].reshape(shape)
-    fig = new_figure(figsize=(11, 4.5))
+    gx = np.asarray(sf.data[f"grid/{names[0]}"])
+    gy = np.asarray(sf.data[f"grid/{names[1]}"])
+    ka = np.asarray(sf.data["result/K_Xa"][:, i, j]).reshape(shape)
+    kp = np.asarray(sf.data["result/K_Xp"][:, i, j]).reshape(shape)
     label = f"k{i + 1}{j + 1}"
-    for pos, (values, title) in enumerate(
-        [(ka, f"active {label} = K_Xa[{i},{j}]"), (kp, f"passive {label} = K_Xp[{i},{j}]")]
-    ):
-        ax = fig.add_subplot(1, 2, pos + 1, projection="3d")
-        masked = np.ma.masked_invalid(values)
-        ax.plot_surface(X, Y, masked, cmap="viridis", linewidth=0, antialiased=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.log10(np.abs(kp) / np.abs(ka))
+    fig = new_figure(figsize=(14, 4.4), layout="constrained")
+    panels = [
+        (ka, f"active {label} (K_Xa)", "N/m", "coolwarm"),
+        (kp, f"passive {label} (K_Xp)", "N/m", "viridis"),
+        (ratio, f"log10 |passive / active| {label}", "", "magma"),
+    ]
+    for pos, (values, title, unit, cmap) in enumerate(panels):
+        ax = fig.add_subplot(1, 3, pos + 1)
         finite = values[np.isfinite(values)]
-        mean = f", mean {np.mean(finite):.4g}" if finite.size else ""
-        ax.set_title(f"{title}{mean} N/m", fontsize=9)
+        norm = Normalize()
+        if finite.size and pos < 2:
+            big = np.abs(finite).max()
+            small = np.abs(finite[finite != 0]).min() if np.any(finite != 0) else big
+            if big > LOG_SCALE_RATIO * small:
+                if pos == 0:
+                    norm = SymLogNorm(linthresh=max(small, big / 1e4), vmin=-big, vmax=big)
+                else:
+                    norm = LogNorm(vmin=max(small, big / 1e6), vmax=big)
+            elif pos == 0:
+                norm = Normalize(vmin=-big, vmax=big)
+        mesh = ax.pcolormesh(
+            gx,
+            gy,
+            np.ma.masked_invalid(values).T,
+            norm=norm,
+            shading="nearest",
+            cmap=colormaps[cmap].with_extremes(bad="0.8"),
+        )
+        fig.colorbar(mesh, ax=ax, label=unit or None, shrink=0.85)
+        stats = f"mean {np.mean(finite):.4g} {unit}".rstrip() if finite.size else "no data"
+        ax.set_title(f"{title}: {stats}", fontsize=9)
         ax.set_xlabel(f"{names[0]} [m]")
         ax.set_ylabel(f"{names[1]} [m]")
+        ax.set_aspect("equal")
     fig.suptitle(
         f"{sf.attrs.get('robot_name', '')}: task {sf.attrs.get('task')} "
-        f"(conditions on {sf.attrs.get('condition_on')} stiffness)",
+        f"(conditions on {sf.attrs.get('condition_on')} stiffness); grey: no solution",
         fontsize=10,
     )
     return save_figure(fig, out)
