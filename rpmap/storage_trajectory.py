@@ -13,6 +13,11 @@ per column, as a comma-separated string, where columns differ):
 - ``/signs/feasible`` (K,) strings of every sign vector feasible along the whole cycle;
   ``/signs/objective`` (K,) their objective values; ``/signs/intervals`` (I, 3) int64
   rows (start, stop, sign_index)
+- ``/areas/inside`` (P,) bool: the point's nearest grid pose lies in the map area used,
+  ``/areas/good`` (P,) bool: it is good for the sign used, ``/areas/on_grid`` (P,) bool: within
+  half a grid step of it, ``/areas/grid_index`` (P, m) int64 and ``/areas/grid_pose`` (P, m) (file
+  units) the nearest grid pose — only with ``--areas``; root attrs ``areas_path`` (absolute
+  path of the map), ``areas_sign``, ``areas_area_id``, ``areas_chosen_by``
 - ``/perturbation/F_X`` (K, P, m), ``/perturbation/T_a`` (K, P, n), ``/perturbation/held`` (K, P)
   bool (only when the random perturbation test ran)
 
@@ -71,6 +76,7 @@ def write_trajectory_file(
     objective_values: np.ndarray,
     intervals: np.ndarray,
     perturbation: dict[str, np.ndarray] | None = None,
+    areas: dict[str, np.ndarray] | None = None,
 ) -> None:
     """Write a trajectory file atomically (``path.partial``, then renamed).
 
@@ -88,6 +94,9 @@ def write_trajectory_file(
         (I, 3) int rows (start, stop, sign_index).
     perturbation
         Optional {"F_X", "T_a", "held"}.
+    areas
+        Optional {"inside", "good", "on_grid", "grid_index", "grid_pose"} (``--areas``); units
+        from ``units["areas/<name>"]``.
     """
     import h5py
 
@@ -118,6 +127,11 @@ def write_trajectory_file(
             for key, value in perturbation.items():
                 d = p.create_dataset(key, data=value)
                 d.attrs["unit"] = units.get(f"perturbation/{key}", "1")
+        if areas is not None:
+            a = f.create_group("areas")
+            for key, value in areas.items():
+                d = a.create_dataset(key, data=value)
+                d.attrs["unit"] = units.get(f"areas/{key}", "1")
         f.attrs["finished"] = _now()
         f.attrs["complete"] = True
     os.replace(partial, out)
@@ -134,6 +148,7 @@ class TrajectoryFile:
     objective_values: np.ndarray
     intervals: np.ndarray
     perturbation: dict[str, np.ndarray] = field(default_factory=dict)
+    areas: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def coordinates(self) -> tuple[str, ...]:
@@ -152,33 +167,44 @@ def read_trajectory_file(path: str | os.PathLike) -> TrajectoryFile:
         f = h5py.File(p, "r")
     except OSError as e:
         raise ResultFileError(f"{p}: not an HDF5 file ({e})") from e
-    with f:
-        fmt = _text(f.attrs.get("format", ""))
-        if fmt != FORMAT:
-            raise ResultFileError(
-                f"{p}: not an rpmap trajectory file (format {fmt or 'missing'!r})"
-            )
-        if int(f.attrs.get("format_version", -1)) != FORMAT_VERSION:
-            raise ResultFileError(
-                f"{p}: unsupported format_version {f.attrs.get('format_version')}"
-            )
-        if not bool(f.attrs.get("complete", False)):
-            raise ResultFileError(f"{p} was not completed (interrupted run?); rerun the command")
-        attrs = {k: (_text(v) if isinstance(v, bytes | str) else v) for k, v in f.attrs.items()}
-        arrays = {name: f[name][()] for name in ARRAYS}
-        units = {name: _text(f[name].attrs["unit"]) for name in ARRAYS}
-        feasible = tuple(_text(s) for s in f["signs/feasible"][()])
-        perturbation = {}
-        if "perturbation" in f:
-            for key in f["perturbation"]:
-                perturbation[key] = f["perturbation"][key][()]
-                units[f"perturbation/{key}"] = _text(f["perturbation"][key].attrs["unit"])
-        return TrajectoryFile(
-            arrays=arrays,
-            units=units,
-            attrs=attrs,
-            feasible=feasible,
-            objective_values=f["signs/objective"][()],
-            intervals=f["signs/intervals"][()],
-            perturbation=perturbation,
-        )
+    try:
+        with f:
+            return _read_open_file(f, p)
+    except ResultFileError:
+        raise
+    except (KeyError, ValueError, TypeError, OSError) as e:
+        raise ResultFileError(f"{p}: damaged or truncated trajectory file ({e})") from e
+
+
+def _read_open_file(f, p: str) -> TrajectoryFile:
+    fmt = _text(f.attrs.get("format", ""))
+    if fmt != FORMAT:
+        raise ResultFileError(f"{p}: not an rpmap trajectory file (format {fmt or 'missing'!r})")
+    if int(f.attrs.get("format_version", -1)) != FORMAT_VERSION:
+        raise ResultFileError(f"{p}: unsupported format_version {f.attrs.get('format_version')}")
+    if not bool(f.attrs.get("complete", False)):
+        raise ResultFileError(f"{p} was not completed (interrupted run?); rerun the command")
+    attrs = {k: (_text(v) if isinstance(v, bytes | str) else v) for k, v in f.attrs.items()}
+    arrays = {name: f[name][()] for name in ARRAYS}
+    units = {name: _text(f[name].attrs["unit"]) for name in ARRAYS}
+    feasible = tuple(_text(s) for s in f["signs/feasible"][()])
+    perturbation = {}
+    if "perturbation" in f:
+        for key in f["perturbation"]:
+            perturbation[key] = f["perturbation"][key][()]
+            units[f"perturbation/{key}"] = _text(f["perturbation"][key].attrs["unit"])
+    areas = {}
+    if "areas" in f:
+        for key in f["areas"]:
+            areas[key] = f["areas"][key][()]
+            units[f"areas/{key}"] = _text(f["areas"][key].attrs["unit"])
+    return TrajectoryFile(
+        arrays=arrays,
+        units=units,
+        attrs=attrs,
+        feasible=feasible,
+        objective_values=f["signs/objective"][()],
+        intervals=f["signs/intervals"][()],
+        perturbation=perturbation,
+        areas=areas,
+    )

@@ -402,3 +402,84 @@ def test_bad_bounds_are_refused(bad):
     kw = {"T_min": 0.02, "T_max": np.inf} | bad
     with pytest.raises(PoseError):
         distribute_forces(J, F, [1, 1, 1], kw["T_min"], kw["T_max"])
+
+
+# --------------------------------------------------------------------------- vectorised fast paths
+
+
+FAST_SHAPES = [(3, 2), (4, 3), (5, 3), (6, 3), (8, 6), (3, 3), (4, 1)]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    shape=st.sampled_from(FAST_SHAPES),
+    bounded=st.booleans(),
+    load_scale=st.sampled_from([0.0, 0.3, 1.0, 5.0]),
+)
+def test_certificates_agree_with_an_independent_lp(seed, shape, bounded, load_scale):
+    from rpmap.forces.vertex import certify_feasible
+
+    n, m = shape
+    P = 4
+    J, F = random_case(seed, n, m, P=P, load_scale=load_scale)
+    lo = np.full(n, 0.05)
+    hi = np.full(n, 2.0) if bounded else np.full(n, np.inf)
+    rng = np.random.default_rng(seed)
+    S = sign_matrix(n)[rng.choice(2**n, size=min(12, 2**n), replace=False)]
+    cert = certify_feasible(J, F, S, lo, hi)
+    for k in range(S.shape[0]):
+        for p in range(P):
+            truth = oracle_feasible(J[p], F[p], S[k], lo, hi)
+            # a certificate is never wrong, and on random data it is found whenever feasible
+            assert cert[k, p] == truth, (k, p)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    shape=st.sampled_from(FAST_SHAPES),
+    bounded=st.booleans(),
+)
+def test_enumeration_qp_equals_the_qp_solvers(seed, shape, bounded):
+    n, m = shape
+    P = 5
+    J, F = random_case(seed, n, m, P=P, load_scale=0.5)
+    lo = np.full(n, 0.05)
+    hi = np.full(n, 3.0) if bounded else np.full(n, np.inf)
+    rng = np.random.default_rng(seed)
+    for s in sign_matrix(n)[rng.choice(2**n, size=min(4, 2**n), replace=False)]:
+        fast = distribute_forces(J, F, s, lo, hi)
+        slow = distribute_forces(J, F, s, lo, hi, fast=False)
+        np.testing.assert_array_equal(fast.status, slow.status)
+        ok = fast.status == STATUS_SOLVED
+        assert set(fast.solver[ok]) <= {"enumeration"}
+        # the solvers stop at their own tolerance (~1e-6 relative, before polishing)
+        scale = 1 + np.max(np.abs(slow.T[ok]), initial=0.0)
+        np.testing.assert_allclose(fast.T[ok], slow.T[ok], rtol=0, atol=5e-5 * scale)
+        # the enumeration is the exact optimum: never a larger objective than the solvers'
+        e_fast, e_slow = np.sum(fast.T[ok] ** 2, axis=1), np.sum(slow.T[ok] ** 2, axis=1)
+        assert np.all(e_fast <= e_slow * (1 + 1e-9) + 1e-12)
+
+
+def test_fast_paths_change_no_result(monkeypatch):
+    """The whole search and the cycle's forces are the same with the fast paths switched off."""
+    import rpmap.forces.vertex as vertex
+    from rpmap.forces.cycle import load_cycle
+    from rpmap.forces.trajectory import compute_trajectory
+    from rpmap.robot import load_robot
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    robot = load_robot(root / "robots" / "crosshead.yaml")
+    cycle = load_cycle(root / "configs" / "crosshead_cycle.yaml", robot.coordinates, robot.angular)
+    fast = compute_trajectory(robot, cycle, T_min=0.02)
+    monkeypatch.setattr(vertex, "MAX_ACTIVE_SETS", -1)
+    slow = compute_trajectory(robot, cycle, T_min=0.02)
+    assert fast.search.feasible.tolist() == slow.search.feasible.tolist()
+    assert fast.search.chosen == slow.search.chosen
+    np.testing.assert_array_equal(fast.status, slow.status)
+    np.testing.assert_allclose(fast.T_a, slow.T_a, rtol=1e-7, atol=1e-7)
+    np.testing.assert_allclose(fast.rho, slow.rho, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(
+        fast.search.objective_values, slow.search.objective_values, rtol=1e-7
+    )

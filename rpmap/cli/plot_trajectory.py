@@ -16,9 +16,32 @@ import click
 )
 @click.option("--no-perturbed", is_flag=True, help="Leave out the perturbed solutions.")
 def trajectory(result_file: str, output: str, no_perturbed: bool) -> None:
-    """Drive forces along the cycle, one panel per drive (thesis Figs. 5.5, 5.7, 5.8)."""
+    """Drive forces along the cycle, one panel per drive (thesis Figs. 5.5, 5.7, 5.8).
+
+    For a result of ``rpmap trajectory --areas MAP.h5``, a second panel shows the path over the
+    area used, read from the map file named in the result (the path alone if it is gone).
+    """
+    from pathlib import Path
+
+    from rpmap.errors import ResultFileError
     from rpmap.plotting.trajectory import plot_drive_forces
+    from rpmap.storage import read_map
     from rpmap.storage_trajectory import read_trajectory_file
 
-    path = plot_drive_forces(read_trajectory_file(result_file), output, perturbed=not no_perturbed)
+    tf = read_trajectory_file(result_file)
+    area_map, message = None, ""
+    map_path = str(tf.attrs.get("areas_path", ""))
+    if map_path:
+        if not Path(map_path).exists():
+            message = f"map file {map_path} is gone: path only"
+        else:
+            try:
+                area_map = read_map(map_path)
+            except ResultFileError as e:
+                message = f"map not readable ({e}): path only"
+        if message:
+            click.echo(f"note: {message}", err=True)
+    path = plot_drive_forces(
+        tf, output, perturbed=not no_perturbed, area_map=area_map, map_message=message
+    )
     click.echo(f"written: {path}")

@@ -60,6 +60,15 @@ def _fmt_float(v: float) -> str:
     metavar="+-+-",
     help="Use this sign vector instead of the best one.",
 )
+@click.option(
+    "--areas",
+    "areas_file",
+    default=None,
+    metavar="MAP.h5",
+    type=click.Path(dir_okay=False),
+    help="Use an area of this rpmap areas map (same robot): the sign vector whose area holds the "
+    "most cycle points (or --sign's); points outside the area are listed.",
+)
 @click.option("--solver", default="piqp", show_default=True, help="QP solver tried first.")
 @click.option("--no-dynamics", is_flag=True, help="Leave out the robot's own dynamics F_D.")
 @click.option(
@@ -87,6 +96,7 @@ def trajectory(
     method: str,
     objective: str,
     sign_text: str | None,
+    areas_file: str | None,
     solver: str,
     no_dynamics: bool,
     perturb: float,
@@ -99,6 +109,11 @@ def trajectory(
 
     Lists every sign vector that works, the chosen one, peak forces and the smallest robustness
     radius; when none works, the best candidates, where they fail, and the fewest sign switches.
+
+    With --areas MAP.h5 the sign vector comes from the map (thesis 4.2.22-23): each cycle point
+    is mapped to its nearest grid pose, the sign vector whose area holds the most points is used
+    (with --sign: that sign vector's area holding the most points), and every point outside the
+    area is listed; the QP is still solved there.
     """
     import numpy as np
 
@@ -115,6 +130,13 @@ def trajectory(
     sign = parse_sign(sign_text, robot.n) if sign_text is not None else None
     if t_min is not None and not t_min > 0:
         raise PoseError(f"--t-min must be > 0, got {t_min}")
+    area_lines: list[str] = []
+    area_arrays = None
+    area_attrs: dict[str, object] = {}
+    if areas_file is not None:
+        sign, area_lines, area_arrays, area_attrs = _use_map(
+            robot, robot_file, cycle, areas_file, sign
+        )
     if not quiet:
         kind = "quasi-static" if cycle.quasi_static else f"{cycle.t[-1]:g} s"
         click.echo(
@@ -138,7 +160,7 @@ def trajectory(
     )
     n = robot.n
     s = res.search
-    lines = [
+    lines = area_lines + [
         f"sign vectors serving the whole cycle ({s.method}, {len(s.candidates)} candidates): "
         + (" ".join(s.sign_strings()) if s.feasible.size else "none")
     ]
@@ -148,7 +170,9 @@ def trajectory(
         lines.append(f"  {to_sign_text(int(k), n)}  {objective} = {_fmt_float(v)}")
     if res.single_sign:
         k = res.intervals[0].sign_index
-        lines.append(f"chosen: {to_sign_text(k, n)}")
+        lines.append(
+            f"chosen: {to_sign_text(k, n)}" + (" (from the areas map)" if areas_file else "")
+        )
     else:
         for failure in s.failures:
             lines.append(
@@ -237,6 +261,7 @@ def trajectory(
         "T_max": res.T_max,
         "quasi_static": bool(cycle.quasi_static),
         "dynamics": not no_dynamics,
+        **area_attrs,
     }
     perturbation = None
     if res.perturbation is not None:
@@ -246,8 +271,101 @@ def trajectory(
             "held": res.perturbation.held,
         }
     intervals = np.array([[iv.start, iv.stop, iv.sign_index] for iv in res.intervals])
+    units.update(
+        {
+            "areas/grid_pose": _units_per_column(file_units),
+            "areas/grid_index": "1",
+            "areas/inside": "1",
+            "areas/good": "1",
+            "areas/on_grid": "1",
+        }
+    )
     write_trajectory_file(
-        out, attrs, arrays, units, s.sign_strings(), s.objective_values, intervals, perturbation
+        out,
+        attrs,
+        arrays,
+        units,
+        s.sign_strings(),
+        s.objective_values,
+        intervals,
+        perturbation,
+        areas=area_arrays,
     )
     if not quiet:
         click.echo(f"wrote {out}", err=True)
+
+
+#: Points outside the area listed one per line; the rest are counted.
+MAX_LISTED_POINTS = 20
+
+
+def _use_map(robot, robot_file: str, cycle, areas_file: str, sign: int | None):
+    """Read the map, check it is of this robot, choose the sign vector and area.
+
+    Returns (sign index, output lines, arrays for /areas, root attributes).
+    """
+    import numpy as np
+
+    from rpmap.forces.map_cycle import (
+        check_same_robot,
+        choose_area,
+        nearest_grid_indices,
+        on_grid_mask,
+    )
+    from rpmap.forces.search import sign_text as to_sign_text
+    from rpmap.storage import read_map
+
+    mf = read_map(areas_file)
+    check_same_robot(robot, Path(robot_file).read_text(encoding="utf-8"), mf, cycle.X)
+    X_file = robot.to_file_units(cycle.X)
+    index = nearest_grid_indices(mf.axes, mf.wraps, X_file)
+    flat = np.ravel_multi_index(tuple(index.T), mf.shape)
+    on_grid = on_grid_mask(mf.axes, mf.wraps, X_file, index)
+    choice = choose_area(mf, flat, sign)
+    inside = choice.inside & on_grid
+    k, n = choice.sign_index, robot.n
+    grid_pose = np.stack([mf.axes[i][1][index[:, i]] for i in range(robot.m)], axis=1)
+    P = cycle.n_points
+    how = "most cycle points" if sign is None else "most cycle points of the --sign areas"
+    area = (
+        f"area {choice.area_id} of {int(mf.n_areas[k])} ({how})"
+        if choice.area_id
+        else "no area of it holds a cycle point"
+    )
+    lines = [
+        f"areas map {areas_file}: sign vector {to_sign_text(k, n)}, {area}: {int(inside.sum())} "
+        f"of {P} points inside (each point is mapped to its nearest grid pose)"
+    ]
+    outside = np.flatnonzero(~inside)
+    if outside.size:
+        names = ", ".join(robot.file_coordinate_names())
+        lines.append(
+            f"{outside.size} of {P} cycle points outside the area (QP solved there anyway): "
+            f"index, t, pose ({names})"
+        )
+        for p in outside[:MAX_LISTED_POINTS]:
+            pose = ", ".join(f"{v:.6g}" for v in X_file[p])
+            why = (
+                "off the map's grid"
+                if not on_grid[p]
+                else ("good in another area" if choice.good[p] else "not good")
+            )
+            lines.append(f"  {p}  t = {cycle.t[p]:g}  ({pose})  {why}")
+        if outside.size > MAX_LISTED_POINTS:
+            lines.append(f"  ... {outside.size - MAX_LISTED_POINTS} more")
+    else:
+        lines.append("every cycle point is inside the area")
+    arrays = {
+        "inside": inside,
+        "good": choice.good,
+        "on_grid": on_grid,
+        "grid_index": index,
+        "grid_pose": grid_pose,
+    }
+    attrs = {
+        "areas_path": str(Path(areas_file).resolve()),
+        "areas_sign": to_sign_text(k, n),
+        "areas_area_id": int(choice.area_id),
+        "areas_chosen_by": choice.chosen_by,
+    }
+    return k, lines, arrays, attrs

@@ -3,7 +3,10 @@ the search for one sign vector serving the whole cycle, and robustness to load e
 
 Modules: :mod:`~rpmap.forces.cycle` (cycle files, exact sampling), :mod:`~rpmap.forces.distribution`
 (QP per point), :mod:`~rpmap.forces.search` (candidate sets A/B, exact search, sign switches),
-:mod:`~rpmap.forces.robustness` (random perturbation, exact robustness radius).
+:mod:`~rpmap.forces.robustness` (random perturbation, exact robustness radius),
+:mod:`~rpmap.forces.vertex` (vectorised feasibility certificates and exact QP for small n − m),
+:mod:`~rpmap.forces.map_cycle` (a cycle on an anti-backlash map: same robot, nearest grid poses,
+the area holding the most points).
 """
 
 from __future__ import annotations
@@ -24,8 +27,10 @@ from rpmap.forces.distribution import (
     STATUS_UNDECIDED,
     DistributionResult,
     distribute_forces,
+    distribute_forces_many,
     minimum_norm_forces,
 )
+from rpmap.forces.map_cycle import AreaChoice, check_same_robot, choose_area, nearest_grid_indices
 from rpmap.forces.robustness import PerturbationResult, perturbation_test, robustness_radius
 from rpmap.forces.search import (
     SignFailure,
@@ -45,6 +50,7 @@ __all__ = [
     "STATUS_NAMES",
     "STATUS_SOLVED",
     "STATUS_UNDECIDED",
+    "AreaChoice",
     "CycleDescription",
     "CycleSamples",
     "DistributionResult",
@@ -55,11 +61,15 @@ __all__ = [
     "analyse_failures",
     "candidate_set_a",
     "candidate_set_b",
+    "check_same_robot",
+    "choose_area",
     "distribute_forces",
+    "distribute_forces_many",
     "feasibility_mask",
     "find_sign_vectors",
     "load_cycle",
     "minimum_norm_forces",
+    "nearest_grid_indices",
     "parse_cycle",
     "perturbation_test",
     "plan_sign_switches",

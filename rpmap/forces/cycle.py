@@ -77,6 +77,8 @@ POSITION_TOL = 1e-9
 VELOCITY_TOL = 1e-9
 #: A sample time within ``TIME_TOL · time_step`` of the end is not added twice.
 TIME_TOL = 1e-9
+#: An end speed ``|v0 + a·T| ≤ SPEED_ZERO_TOL · max(|v0|, 1 m/s)`` is a stop (exactly 0 m/s).
+SPEED_ZERO_TOL = 1e-12
 #: Largest number of samples a cycle may produce.
 MAX_SAMPLES = 10_000_000
 
@@ -158,8 +160,9 @@ class Segment:
 
     @property
     def end_speed(self) -> float:
-        """σ̇ at the end of the segment."""
-        return self.v0 + self.accel * self.duration
+        """σ̇ at the end of the segment (a stop is exactly 0, not a rounding residue)."""
+        v = self.v0 + self.accel * self.duration
+        return 0.0 if abs(v) <= SPEED_ZERO_TOL * max(abs(self.v0), 1.0) else v
 
     def evaluate(self, tau: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """X, Ẋ, Ẍ (P, m) at local times τ (P,), analytic."""

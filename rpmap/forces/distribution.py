@@ -17,6 +17,12 @@ Outcome per point (a third outcome, never folded into "no"):
 - ``UNDECIDED``: the LP says feasible (or stops early) but no QP solver produced a verified
   solution (iteration limit, numerical trouble). Every installed fallback solver is tried first.
 
+Fast path (issue 5): for small redundancy r = n − m the QP is first solved exactly at every point
+at once by enumerating its active sets (:func:`rpmap.forces.vertex.solve_qp_enumeration`: the
+feasible KKT point, verified like any solver's answer; solver name "enumeration"); the QP solvers
+below then handle only the points it did not solve, so the statuses are unchanged and the forces
+agree with the solvers' to their tolerance (the enumeration is the exact minimiser).
+
 After a QP solve the solution is *polished*: drives at a bound (within ``ACTIVE_TOL``) are fixed
 there and the free drives get the exact minimum-norm solution of the remaining equality
 (``numpy.linalg.lstsq``), which brings the equilibrium residual to rounding level; the polished
@@ -57,6 +63,8 @@ SINGULAR_GRAM_COND = 1e14
 #: Default QP solver and the order in which the installed others are tried after an undecided solve.
 DEFAULT_SOLVER = "piqp"
 FALLBACK_SOLVERS: tuple[str, ...] = ("piqp", "clarabel", "daqp", "highs", "osqp")
+#: Solver name recorded for points solved by the vectorised active-set enumeration.
+ENUMERATION_SOLVER = "enumeration"
 
 
 @dataclass(frozen=True)
@@ -111,6 +119,8 @@ def _as_bounds(T_min: npt.ArrayLike, T_max: npt.ArrayLike, n: int) -> tuple[Floa
     hi = np.broadcast_to(np.asarray(T_max, dtype=float), (n,)).copy()
     if np.any(~np.isfinite(lo)) or np.any(lo <= 0):
         raise PoseError(f"T_min must be finite and > 0 for every drive, got {lo}")
+    if np.any(np.isnan(hi)):
+        raise PoseError(f"T_max must be a number for every drive (inf for no bound), got {hi}")
     if np.any(hi < lo):
         raise PoseError(f"T_max must be ≥ T_min for every drive, got T_max={hi}, T_min={lo}")
     return lo, hi
@@ -266,6 +276,7 @@ def distribute_forces(
     T_min: npt.ArrayLike,
     T_max: npt.ArrayLike,
     solver: str = DEFAULT_SOLVER,
+    fast: bool = True,
 ) -> DistributionResult:
     """Solve the QP (4.2.9) at every point of a cycle for one sign vector.
 
@@ -283,23 +294,68 @@ def distribute_forces(
         Shape (n,) or scalar: ``D(s)T ≤ T_max``; ``inf`` allowed (no upper bound).
     solver
         qpsolvers name tried first; the other installed solvers follow after an undecided solve.
+    fast
+        First solve every point exactly by enumerating active sets
+        (:func:`rpmap.forces.vertex.solve_qp_enumeration`, vectorised, for small n − m; solver
+        name :data:`ENUMERATION_SOLVER`); the QP solvers then handle only the points it left.
 
     Returns
     -------
     DistributionResult
     """
+    return distribute_forces_many(jacobians, F_X, [sign], T_min, T_max, solver, fast)[0]
+
+
+def distribute_forces_many(
+    jacobians: npt.ArrayLike,
+    F_X: npt.ArrayLike,
+    signs: npt.ArrayLike,
+    T_min: npt.ArrayLike,
+    T_max: npt.ArrayLike,
+    solver: str = DEFAULT_SOLVER,
+    fast: bool = True,
+) -> list[DistributionResult]:
+    """:func:`distribute_forces` for several sign vectors (K, n) at once (shared algebra).
+
+    Returns
+    -------
+    list of DistributionResult
+        One per sign vector, in the given order.
+    """
     J, F = _as_inputs(jacobians, F_X)
     P, n, _ = J.shape
     lo, hi = _as_bounds(T_min, T_max, n)
-    s = _as_sign(sign, n)
+    S = [_as_sign(s, n) for s in np.asarray(signs).reshape(-1, n)]
     solvers = _installed_solvers(solver)
-    T = np.full((P, n), np.nan)
-    status = np.empty(P, dtype=np.int8)
-    residual = np.full(P, np.nan)
-    names = np.full(P, "", dtype=object)
-    for p in range(P):
-        status[p], T[p], residual[p], names[p] = solve_point(J[p], F[p], s, lo, hi, solvers)
-    return DistributionResult(T=T, status=status, residual=residual, solver=names, sign=s)
+    K = len(S)
+    if fast and K:
+        from rpmap.forces.vertex import solve_qp_enumeration
+
+        T_fast, done_all = solve_qp_enumeration(J, F, np.array(S), lo, hi, BOUND_TOL)
+    else:
+        T_fast, done_all = np.full((K, P, n), np.nan), np.zeros((K, P), dtype=bool)
+    out = []
+    for k, s in enumerate(S):
+        done = done_all[k]
+        T = np.where(done[:, None], T_fast[k], np.nan)
+        status = np.full(P, STATUS_SOLVED, dtype=np.int8)
+        residual = np.full(P, np.nan)
+        names = np.full(P, "", dtype=object)
+        if np.any(done):
+            residual[done] = equilibrium_residuals(J[done], T[done], F[done])
+            names[done] = ENUMERATION_SOLVER
+        for p in np.flatnonzero(~done):
+            status[p], T[p], residual[p], names[p] = solve_point(J[p], F[p], s, lo, hi, solvers)
+        out.append(DistributionResult(T=T, status=status, residual=residual, solver=names, sign=s))
+    return out
+
+
+def equilibrium_residuals(J: FloatArray, T: FloatArray, F: FloatArray) -> FloatArray:
+    """:func:`equilibrium_residual` at every point: J (P, n, m), T (P, n), F (P, m) → (P,)."""
+    load = np.einsum("pkm,pk->pm", np.abs(J), np.abs(T))
+    scale = np.maximum(np.maximum(np.max(np.abs(F), axis=1), np.max(load, axis=1)), 1e-300)
+    err = np.max(np.abs(np.einsum("pkm,pk->pm", J, T) - F), axis=1)
+    return err / scale
 
 
 def minimum_norm_forces(jacobians: npt.ArrayLike, F_X: npt.ArrayLike) -> FloatArray:

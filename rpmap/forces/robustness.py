@@ -37,8 +37,7 @@ from rpmap.forces.distribution import (
     _as_bounds,
     _as_inputs,
     _as_sign,
-    _installed_solvers,
-    solve_point,
+    distribute_forces,
 )
 
 FloatArray = npt.NDArray[np.float64]
@@ -139,12 +138,11 @@ def perturbation_test(
         raise PoseError(f"need fraction ≥ 0 and samples ≥ 1, got {fraction}, {samples}")
     rng = np.random.default_rng(0) if rng is None else rng
     Fp = perturb_loads(F, fraction, samples, rng)
-    solvers = _installed_solvers(solver)
     T = np.full((samples, P, n), np.nan)
     status = np.empty((samples, P), dtype=np.int8)
     for k in range(samples):
-        for p in range(P):
-            status[k, p], T[k, p], _, _ = solve_point(J[p], Fp[k, p], s, lo, hi, solvers)
+        d = distribute_forces(J, Fp[k], s, lo, hi, solver=solver)
+        T[k], status[k] = d.T, d.status
     return PerturbationResult(F_X=Fp, T=T, status=status, held=status == STATUS_SOLVED)
 
 
@@ -223,11 +221,61 @@ def robustness_radius(
     P, n, m = J.shape
     lo, hi = _as_bounds(T_min, T_max, n)
     s = _as_sign(sign, n)
-    rho = np.empty(P)
+    rho = np.full(P, np.nan)
     normal = np.zeros((P, m))
-    for p in range(P):
-        if not (np.all(np.isfinite(J[p])) and np.all(np.isfinite(F[p]))):
-            rho[p] = np.nan
-            continue
-        rho[p], normal[p] = radius_at_point(J[p], F[p], s, lo, hi)
+    finite = np.all(np.isfinite(J), axis=(1, 2)) & np.all(np.isfinite(F), axis=1)
+    idx = np.flatnonzero(finite)
+    if idx.size:
+        rho[idx], normal[idx] = _radius_vectorised(J[idx], F[idx], s, lo, hi)
+    return rho, normal
+
+
+def _radius_vectorised(
+    J: FloatArray, F: FloatArray, sign: npt.NDArray[np.int8], lo: FloatArray, hi: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`radius_at_point` at every point (J (P, n, m) and F (P, m) finite), same values.
+
+    The candidate normals of all points are built subset by subset with one batched SVD each,
+    in the order of :func:`_candidate_normals` (normals, then their negatives), and the first
+    smallest slack wins, as there.
+    """
+    P, n, m = J.shape
+    A = np.transpose(J, (0, 2, 1)) * sign[None, None, :]  # (P, m, n)
+    rho = np.zeros(P)
+    normal = np.zeros((P, m))
+    full = np.linalg.matrix_rank(A) == m
+    if not np.any(full):
+        return rho, normal
+    idx = np.flatnonzero(full)
+    A = A[idx]
+    Q = idx.size
+    scale = np.maximum(np.max(np.abs(A), axis=(1, 2)), 1e-300)  # (Q,)
+    if m == 1:
+        U = np.ones((Q, 1, 1))
+        valid = np.ones((Q, 1), dtype=bool)
+    else:
+        subsets = list(itertools.combinations(range(n), m - 1))
+        U = np.zeros((Q, len(subsets), m))
+        valid = np.zeros((Q, len(subsets)), dtype=bool)
+        for c, cols in enumerate(subsets):
+            Uc, sv, _ = np.linalg.svd(A[:, :, list(cols)], full_matrices=True)
+            valid[:, c] = sv[:, -1] > ZERO_TOL * scale
+            U[:, c] = Uc[:, :, -1]
+        U = U / np.linalg.norm(U, axis=2, keepdims=True)
+    U = np.concatenate([U, -U], axis=1)  # (Q, 2C, m)
+    valid = np.concatenate([valid, valid], axis=1)
+    proj = np.einsum("qcm,qmn->qcn", U, A)  # uᵀ g_i
+    bounded = np.isfinite(hi)
+    width = np.where(bounded, hi - lo, 0.0)
+    positive = proj > ZERO_TOL * scale[:, None, None]
+    h = proj @ lo + np.sum(np.where(positive, proj, 0.0) * width[None, None, :], axis=2)
+    unbounded = np.any(positive[:, :, ~bounded], axis=2)
+    h = np.where(unbounded, np.inf, h)
+    slack = np.where(valid, h - np.einsum("qcm,qm->qc", U, F[idx]), np.inf)
+    has = valid.any(axis=1)
+    i = np.argmin(slack, axis=1)
+    best = slack[np.arange(Q), i]
+    finite_best = np.isfinite(best) & has
+    rho[idx] = np.where(finite_best, best, np.where(has, np.inf, 0.0))
+    normal[idx[finite_best]] = U[np.flatnonzero(finite_best), i[finite_best]]
     return rho, normal

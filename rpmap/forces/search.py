@@ -27,6 +27,9 @@ supersets A_p — a superset of the answer; (2) each surviving candidate is test
 point, visiting points in a coarse-to-fine order (0, P/2, P/4, 3P/4, …) so that a failing
 candidate is usually dropped after a few LPs. The result is exact up to the LP's verdicts: a
 candidate whose LP is undecided at some point is reported as undecided, never dropped silently.
+Most LPs of step (2) say "feasible"; they are replaced by vectorised certificates
+(:func:`rpmap.forces.vertex.certify_feasible`: a verified vertex of the feasible set, for small
+n − m), and the LP runs only where no certificate is found — the verdicts are the LP's.
 
 When no single s works, :func:`plan_sign_switches` splits the cycle into the fewest intervals each
 served by one s: greedily take, from the current point, the sign vector with the longest feasible
@@ -54,7 +57,7 @@ from rpmap.forces.distribution import (
     DistributionResult,
     _as_bounds,
     _as_inputs,
-    distribute_forces,
+    distribute_forces_many,
     lp_feasible,
     minimum_norm_forces,
 )
@@ -376,23 +379,48 @@ class SignSearchResult:
         return [sign_text(int(k), self.n) for k in self.feasible]
 
 
+#: Points per block of the coarse-to-fine candidate filter (doubling from the first block): the
+#: vectorised certificates of a block are computed only for the candidates still alive.
+FIRST_BLOCK = 8
+
+
 def _filter_candidates(
     J: FloatArray, F: FloatArray, candidates: IntArray, lo: FloatArray, hi: FloatArray
 ) -> tuple[IntArray, IntArray, dict[int, list[int]]]:
-    """LP-test candidates at points in coarse-to-fine order; drop at the first infeasible point."""
+    """Test candidates at points in coarse-to-fine order; drop at the first infeasible point.
+
+    Points are visited in blocks (8, 16, 32, … points of the coarse-to-fine order); in a block,
+    :func:`rpmap.forces.vertex.certify_feasible` certifies (vectorised) the (candidate, point)
+    pairs it can, and the LP decides the others — the verdicts are the LP's.
+    """
+    from rpmap.forces.vertex import certify_feasible
+
     P, n, _ = J.shape
     alive = {int(k): True for k in candidates}
     undecided: set[int] = set()
     refuted_at: dict[int, list[int]] = {}
-    for p in coarse_to_fine_order(P):
-        for k in [k for k, a in alive.items() if a]:
-            s = sign_vector(k, n)
-            verdict = lp_feasible(J[p].T * s[None, :], F[p], lo, hi)
-            if verdict is False:
-                alive[k] = False
-                refuted_at.setdefault(k, []).append(int(p))
-            elif verdict is None:
-                undecided.add(k)
+    order = coarse_to_fine_order(P)
+    size = FIRST_BLOCK
+    start = 0
+    while start < P:
+        block = order[start : start + size]
+        start += size
+        size *= 2
+        live = [k for k, a in alive.items() if a]
+        if not live:
+            break
+        live_signs = np.array([sign_vector(k, n) for k in live])
+        certified = certify_feasible(J[block], F[block], live_signs, lo, hi)  # (K, len(block))
+        for b, p in enumerate(block):
+            for i, k in enumerate(live):
+                if not alive[k] or certified[i, b]:
+                    continue
+                verdict = lp_feasible(J[p].T * live_signs[i][None, :], F[p], lo, hi)
+                if verdict is False:
+                    alive[k] = False
+                    refuted_at.setdefault(k, []).append(int(p))
+                elif verdict is None:
+                    undecided.add(k)
     feasible = np.array(
         sorted(k for k, a in alive.items() if a and k not in undecided), dtype=np.int64
     )
@@ -427,11 +455,15 @@ def feasibility_mask(
         keep = np.zeros(2**n, dtype=bool)
         keep[np.asarray(candidates, dtype=np.int64)] = True
         cand &= keep[None, :]
+    from rpmap.forces.vertex import certify_feasible
+
     feasible = np.zeros_like(cand)
     undecided = np.zeros_like(cand)
     S = sign_matrix(n)
+    columns = np.flatnonzero(cand.any(axis=0))
+    feasible[:, columns] = certify_feasible(J, F, S[columns], lo, hi).T & cand[:, columns]
     for p in range(P):
-        for k in np.flatnonzero(cand[p]):
+        for k in np.flatnonzero(cand[p] & ~feasible[p]):
             verdict = lp_feasible(J[p].T * S[k][None, :], F[p], lo, hi)
             feasible[p, k] = verdict is True
             undecided[p, k] = verdict is None
@@ -501,10 +533,10 @@ def find_sign_vectors(
         raise PoseError(f"method must be 'exact', 'A' or 'B', got {method!r}")
     feasible, undecided, _ = _filter_candidates(J, F, candidates, lo, hi)
     values = np.full(feasible.shape, np.inf)
-    results: list[DistributionResult] = []
-    for i, k in enumerate(feasible):
-        res = distribute_forces(J, F, sign_vector(int(k), n), lo, hi, solver=solver)
-        results.append(res)
+    results: list[DistributionResult] = distribute_forces_many(
+        J, F, [sign_vector(int(k), n) for k in feasible], lo, hi, solver=solver
+    )
+    for i, res in enumerate(results):
         values[i] = _objective(res, objective)
     chosen = None
     distribution = None
