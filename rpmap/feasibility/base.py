@@ -61,9 +61,53 @@ def verify_point(A: FloatArray, T: FloatArray | None, lo: FloatArray, hi: FloatA
     )
 
 
-#: A Farkas certificate y is accepted when max_box (Aᵀy)·T < -FARKAS_RTOL * sum_i |(Aᵀy)_i| hi_i
-#: (or min_box > +that): far above the rounding error of (Aᵀy)·T, about 1e-16 of the same sum.
-FARKAS_RTOL = 1e-9
+def polish_point(
+    A: FloatArray, T: FloatArray | None, lo: FloatArray, hi: FloatArray
+) -> FloatArray | None:
+    """A solver's approximate point turned into one that :func:`verify_point` can accept, or None.
+
+    Solvers meet their tolerances in absolute terms (HiGHS: 1e-10 on the rows, piqp/clarabel
+    ~1e-8 on the bounds), while :func:`verify_point` asks for a residual below
+    ``VERIFY_RTOL * min(lo)``: when ``lo / hi`` is small (T_min = 1e-6 against T_max = 20 gives
+    lo = 5e-8 for forces scaled to <= 1) a correct point fails the check. The test is homogeneous
+    (A T = 0 is a cone), so the point is repaired exactly instead of loosening the tolerance:
+    T is projected onto null(A) (least squares, residual ~1e-16 |T|) and, if every entry is then
+    > 0, scaled by ``max(lo / T)`` so that its smallest entry relative to its bound is exactly
+    the bound. The caller must still run :func:`verify_point` on the result (the upper bounds
+    may fail).
+
+    Parameters
+    ----------
+    A
+        Shape (m, n): equality matrix J⁺ᵀ D(s) with unit rows (zero rows allowed).
+    T
+        Shape (n,) candidate forces (scaled like the bounds), or None.
+    lo, hi
+        Shape (n,): bounds, 0 < lo <= hi.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        Shape (n,): the polished point, or None when T is missing, not finite, or not strictly
+        positive after the projection.
+    """
+    if T is None:
+        return None
+    T = np.asarray(T, dtype=np.float64)
+    if T.shape != lo.shape or not np.all(np.isfinite(T)):
+        return None
+    correction, *_ = np.linalg.lstsq(A.T, T, rcond=None)  # A.T w ~ T: the row-space part of T
+    T = T - A.T @ correction
+    if not np.all(T > 0):
+        return None
+    return T * float(np.max(lo / T))
+
+
+#: Relative rounding allowance of a Farkas certificate: each entry of c = Aᵀy is taken to be
+#: anywhere within ``FARKAS_RTOL * (|A|ᵀ|y|)_i`` of its computed value (the rounding of the
+#: product is <= m * 1.1e-16 of that for m <= 16 rows: a margin of ~500), and the bound on c·T
+#: must clear zero by ``FARKAS_RTOL`` of the sum of its terms.
+FARKAS_RTOL = 1e-12
 
 
 def verify_infeasibility(
@@ -71,9 +115,23 @@ def verify_infeasibility(
 ) -> bool:
     """True when y (m,) proves that no T has A T = 0 and lo <= T <= hi (Farkas' lemma).
 
-    Every such T has c·T = yᵀ A T = 0 for c = Aᵀy; if c·T has one strict sign over the whole box
-    (its box maximum is < 0 or its minimum is > 0), no T of the box solves A T = 0. Either sign
-    of y is accepted, so the solver's dual sign convention does not matter.
+    Every such T has c·T = yᵀ A T = 0 for c = Aᵀy; if c·T > 0 over the whole box, i.e.
+    ``sum_i min(c_i lo_i, c_i hi_i) > 0``, no T of the box solves A T = 0 (likewise with -c, so
+    the solver's dual sign convention does not matter). The rounding of c is accounted for
+    entry by entry (see ``FARKAS_RTOL``): an entry that is zero up to rounding is taken at its
+    worst sign, where it costs ``(rounding) * hi_i``. (The previous rule compared the bound with
+    ``FARKAS_RTOL * sum_i |c_i| hi_i``; with ``lo / hi`` below FARKAS_RTOL, e.g. the octapod's
+    T_min / T_max = 5e-10, it rejected every valid certificate and the QP engine left the test
+    undecided.)
+
+    Parameters
+    ----------
+    A
+        Shape (m, n): equality matrix J⁺ᵀ D(s) with unit rows.
+    y
+        Shape (m,): candidate certificate (e.g. a solver's equality dual), or None.
+    lo, hi
+        Shape (n,): bounds, 0 < lo <= hi.
     """
     if y is None:
         return False
@@ -81,12 +139,14 @@ def verify_infeasibility(
     if y.shape != (A.shape[0],) or not np.all(np.isfinite(y)):
         return False
     c = A.T @ y
-    size = float(np.sum(np.abs(c) * hi))
-    if not size > 0:
-        return False
-    top = float(np.sum(np.maximum(c * lo, c * hi)))
-    bottom = float(np.sum(np.minimum(c * lo, c * hi)))
-    return top < -FARKAS_RTOL * size or bottom > FARKAS_RTOL * size
+    rounding = FARKAS_RTOL * (np.abs(A).T @ np.abs(y))
+    for direction in (c, -c):
+        worst = direction - rounding  # a lower bound on the exact entry
+        terms = np.minimum(worst * lo, worst * hi)  # min over [lo_i, hi_i] of worst_i T_i
+        bottom = float(np.sum(terms))
+        if bottom > 0 and bottom > FARKAS_RTOL * float(np.sum(np.abs(terms))):
+            return True
+    return False
 
 
 @dataclass(frozen=True)

@@ -5,10 +5,29 @@ are relative to the largest allowed force; equality rows normalised to unit leng
 
     find T_as:  (J⁺ᵀ D(s)) T_as = 0,   T_min <= T_as <= T_max_eff.
 
-linprog status 0 with the point verified by us (``base.verify_point``) -> good; status 2
-(infeasible) -> not good (linprog returns no infeasibility certificate to check); anything else
-(1 iteration limit, 4 numerical difficulties, or a point failing verification) -> retried once with
-the other HiGHS method -> still not decided -> undecided.
+HiGHS solves it in the always-feasible *phase-1 form* (elastic equality rows):
+
+    min  sum(p + q)   s.t.   A T + p - q = 0,   lo <= T <= hi,   p, q >= 0,
+
+so that both outcomes come with something we verify ourselves, never on HiGHS's word (the
+certificate is checked first: it is exact, a point only holds within ``VERIFY_RTOL``):
+
+- the point T (as returned, or polished by ``base.polish_point``) satisfies the constraints
+  (``base.verify_point``) -> good;
+- the duals y of the equality rows (``res.eqlin.marginals``) are a Farkas certificate
+  (``base.verify_infeasibility``: Aᵀy has one strict sign of its product with every T of the
+  box) -> not good; at an optimum with a positive objective they are one;
+- anything else (status 1 iteration limit, 4 numerical difficulties, neither proof) -> retried
+  once with the other HiGHS method -> still not decided -> undecided.
+
+Why the polish: HiGHS meets ``LP_FEASIBILITY_TOL`` in absolute terms on the scaled problem, but
+``verify_point`` asks for an equality residual below ``VERIFY_RTOL * min(lo)``; with
+T_min / T_max = 5e-8 (crosshead) that is 5e-12, and HiGHS's optimal points (residual ~7e-11, or
+from the interior-point retry a lower bound missed by 1.4e-4 relative) failed it on every method:
+correct "good" answers ended undecided (78 crosshead poses). ``polish_point`` projects the point
+onto null(A) and scales it onto the lower bounds (the test is homogeneous), which verifies
+exactly. (The earlier form, ``min 0`` subject to A T = 0, also took linprog's status 2
+"infeasible" as "not good" without a certificate: linprog returns none for it.)
 """
 
 from __future__ import annotations
@@ -19,6 +38,7 @@ import numpy as np
 
 from rpmap.errors import SolverError
 from rpmap.feasibility.base import (
+    FARKAS_RTOL,
     MAX_FORCE_RATIO,
     VERIFY_RTOL,
     DriveBounds,
@@ -26,6 +46,8 @@ from rpmap.feasibility.base import (
     FloatArray,
     check_jacobians,
     normalised_equality_rows,
+    polish_point,
+    verify_infeasibility,
     verify_point,
 )
 from rpmap.signs import sign_matrix
@@ -42,7 +64,7 @@ GOOD, NOT_GOOD, UNDECIDED = 1, 0, -1
 def solve_lp_feasibility(
     A: FloatArray, lo: FloatArray, hi: FloatArray, method: str, options: Mapping | None = None
 ) -> int:
-    """One feasibility LP: GOOD, NOT_GOOD or UNDECIDED.
+    """One feasibility LP (phase-1 form, see the module docstring): GOOD, NOT_GOOD or UNDECIDED.
 
     Parameters
     ----------
@@ -58,20 +80,25 @@ def solve_lp_feasibility(
     from scipy.optimize import linprog
 
     opts = {"primal_feasibility_tolerance": LP_FEASIBILITY_TOL, **(options or {})}
-    n = A.shape[1]
+    m, n = A.shape
+    elastic = np.eye(m)
     res = linprog(
-        np.zeros(n),
-        A_eq=A,
-        b_eq=np.zeros(A.shape[0]),
-        bounds=np.column_stack([lo, hi]),
+        np.r_[np.zeros(n), np.ones(2 * m)],
+        A_eq=np.hstack([A, elastic, -elastic]),
+        b_eq=np.zeros(m),
+        bounds=np.vstack([np.column_stack([lo, hi]), np.tile([0.0, np.inf], (2 * m, 1))]),
         method=method,
         options=opts,
     )
-    if res.status == 2:
-        return NOT_GOOD
     if res.status != 0 or res.x is None:
         return UNDECIDED
-    return GOOD if verify_point(A, res.x, lo, hi) else UNDECIDED
+    duals = getattr(getattr(res, "eqlin", None), "marginals", None)
+    if verify_infeasibility(A, duals, lo, hi):  # first: exact, a point holds within VERIFY_RTOL
+        return NOT_GOOD
+    T = res.x[:n]
+    if verify_point(A, T, lo, hi) or verify_point(A, polish_point(A, T, lo, hi), lo, hi):
+        return GOOD
+    return UNDECIDED
 
 
 class LPEngine:
@@ -122,6 +149,7 @@ class LPEngine:
             "MAX_FORCE_RATIO": MAX_FORCE_RATIO,
             "LP_FEASIBILITY_TOL": LP_FEASIBILITY_TOL,
             "VERIFY_RTOL": VERIFY_RTOL,
+            "FARKAS_RTOL": FARKAS_RTOL,
         }
 
     def test(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:

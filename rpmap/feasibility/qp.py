@@ -8,19 +8,31 @@ The problem is scaled by ``max(T_max_eff)`` (every force <= 1) and the equality 
 to unit length. (Scaling by T_min instead, bounds up to 1e6, makes piqp and clarabel report false
 primal infeasibility on feasible sign vectors that need force ratios ~1e5.)
 
-Classification of one solve, both outcomes verified by us, never taken on the solver's word:
-- the returned T satisfies the constraints (``base.verify_point``: equality residual and bounds
-  within ``VERIFY_RTOL``) -> good;
+Classification of one solve, both outcomes verified by us, never taken on the solver's word
+(the certificate is checked first: it is exact, a point only holds within ``VERIFY_RTOL``):
+- the returned T, or the same T polished (``base.polish_point``: projected onto null(J⁺ᵀ D(s))
+  and scaled homogeneously onto the lower bounds, for solvers whose absolute tolerance is above
+  ``VERIFY_RTOL * T_min / max(T_max_eff)``), satisfies the constraints (``base.verify_point``:
+  equality residual and bounds within ``VERIFY_RTOL``) -> good;
 - the returned equality dual y is a Farkas certificate of primal infeasibility
-  (``base.verify_infeasibility``) -> not good. Interior-point solvers usually return one even when
-  they stop at their iteration limit; a solver *status* of primal infeasibility without a valid
-  certificate is not trusted (piqp reports false infeasibility on feasible sign vectors needing
-  force ratios ~1e5 when the problem is scaled by T_min; such claims are counted in
-  ``stats["unconfirmed_infeasible"]``);
+  (``base.verify_infeasibility``, which allows for the rounding of Aᵀy entry by entry) -> not
+  good. Interior-point solvers usually return one even when they stop at their iteration limit;
+  a solver *status* of primal infeasibility without a valid certificate is not trusted (piqp
+  reports false infeasibility on feasible sign vectors needing force ratios ~1e5 when the problem
+  is scaled by T_min; such claims are counted in ``stats["unconfirmed_infeasible"]``);
 - anything else (iteration limit, numerical trouble, an inaccurate "solved") -> retried once with
   the fallback solver -> still not decided -> undecided.
 The statuses read for the count: piqp ``PIQP_PRIMAL_INFEASIBLE``, osqp ``OSQP_PRIMAL_INFEASIBLE``,
 clarabel ``PrimalInfeasible``; qpsolvers does not expose the status of highs and daqp.
+
+History (why the polish and the per-entry Farkas rule): with T_min / T_max_eff far below the
+solvers' absolute tolerances the engine left correct answers undecided, and maps (which keep
+only the good bits) showed the good ones among them as "not good". Good sign vectors: the
+solvers' points missed the equality residual ``VERIFY_RTOL * lo`` (5e-12 on the crosshead at
+psi = 80 deg, where they need a force ratio of 2.8e4 with lo = 5e-8; 5e-14 on the octapod,
+lo = 5e-10). Not good ones: the old Farkas rule, ``bound > 1e-9 * sum |c_i| hi_i``, refused every
+valid certificate when lo / hi < 1e-9 (the octapod), so ~94 % of its tests went to the fallback
+and stayed undecided.
 """
 
 from __future__ import annotations
@@ -40,6 +52,7 @@ from rpmap.feasibility.base import (
     FloatArray,
     check_jacobians,
     normalised_equality_rows,
+    polish_point,
     verify_infeasibility,
     verify_point,
 )
@@ -131,10 +144,13 @@ def solve_qp_feasibility(
             solution = solve_problem(problem, solver=solver, **dict(settings or {}))
         except QPError:  # the backend refused or failed on this problem: undecided, not "no"
             return UNDECIDED, False
-    if verify_point(A, getattr(solution, "x", None), lo, hi):
-        return GOOD, False
+    # the certificate first: it is an exact proof, the point only holds within VERIFY_RTOL (a
+    # solver stopped at its iteration limit may return both on a test infeasible by ~1e-4)
     if verify_infeasibility(A, getattr(solution, "y", None), lo, hi):
         return NOT_GOOD, False
+    x = getattr(solution, "x", None)
+    if verify_point(A, x, lo, hi) or verify_point(A, polish_point(A, x, lo, hi), lo, hi):
+        return GOOD, False
     return UNDECIDED, _status_says_infeasible(solver, solution)
 
 
