@@ -4,8 +4,17 @@ The grid is cut into chunks of ``chunk_size`` consecutive poses (C order). A wor
 kinematics of its chunk, masks unreachable and singular poses, runs the feasibility engine on the
 rest and returns the bit-packed results. Chunks run through ``joblib.Parallel(return_as=
 "generator")``, which yields them **in submission order**, so the parent writes them in order and
-the file is the same for any ``n_jobs``. Every chunk is flushed to the work file as it arrives;
-an interrupted run is continued with ``resume=True``.
+the file is the same for any ``n_jobs`` and any backend. Every chunk is flushed to the work file
+as it arrives; an interrupted run is continued with ``resume=True``.
+
+A task (one call in a worker) covers several consecutive chunks, about ``TASK_POSES`` poses, so
+the per-task costs (pickling the robot and engine, joblib dispatch) stay small next to the work;
+inside a task poses are evaluated in blocks of ``BLOCK_POSES`` (cache-sized arrays).
+
+Backends: ``"loky"`` (joblib's default, worker processes on this machine) or ``"dask"``: the same
+tasks on a Dask distributed cluster through joblib's Dask backend (``pip install
+"rpmap[dask]"``), given the scheduler address (``tcp://host:8786``). Results come back in
+submission order for both, so the file is identical.
 """
 
 from __future__ import annotations
@@ -17,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from rpmap.errors import SolverError
+from rpmap.errors import RpmapError, SolverError
 from rpmap.grid import DEFAULT_CHUNK_SIZE, MapAxis, grid_shape, poses_of_chunk
 from rpmap.storage import (
     ChunkResult,
@@ -31,6 +40,12 @@ from rpmap.storage import (
 
 # Default number of worker processes.
 DEFAULT_N_JOBS = 2
+# Poses per task (a task computes consecutive chunks; results are still written chunk by chunk).
+TASK_POSES = 32768
+# Poses per vectorised block inside a task (kinematics and engine arrays stay cache-sized).
+BLOCK_POSES = 4096
+# Execution backends of map_areas.
+BACKENDS = ("loky", "dask")
 # A reachable pose is singular when σ_min/σ_max of J⁺ is below this (the engines are not run there).
 DEFAULT_SINGULAR_THRESHOLD = 1e-3
 
@@ -38,7 +53,7 @@ DEFAULT_SINGULAR_THRESHOLD = 1e-3
 def _default_evaluate(robot: Any, poses: np.ndarray) -> Any:
     from rpmap.kinematics import evaluate_kinematics
 
-    return evaluate_kinematics(robot, poses)
+    return evaluate_kinematics(robot, poses, hessians=False)  # maps need J⁺ only
 
 
 def _max_force_ratio(engine: Any) -> float:
@@ -125,7 +140,7 @@ def evaluate_chunk(
     evaluate
         Kinematics, ``evaluate(robot, poses (P, m)) -> result`` with ``reachable`` (P,),
         ``jacobian`` (P, n, m), ``conditioning`` (P,); default
-        :func:`rpmap.kinematics.evaluate_kinematics`.
+        :func:`rpmap.kinematics.evaluate_kinematics` without Hessians.
     capacity
         ``{"load": LoadSet | None, "weights": (m,) | None}`` to compute capacity margins too
         (:func:`rpmap.capacity.capacity_for_chunk`), or None.
@@ -140,8 +155,22 @@ def evaluate_chunk(
     SolverError
         If the engine returns arrays of the wrong shape.
     """
-    evaluate = evaluate or _default_evaluate
-    poses = poses_of_chunk(axes, chunk_size, chunk_index)
+    return evaluate_chunks(
+        robot, axes, chunk_size, [chunk_index], engine, bounds, singular_threshold, evaluate,
+        capacity,
+    )[0]
+
+
+def _test_block(
+    robot: Any,
+    poses: np.ndarray,
+    engine: Any,
+    bounds: Any,
+    singular_threshold: float,
+    evaluate: Callable[[Any, np.ndarray], Any],
+    capacity: dict[str, Any] | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict | None]:
+    """reachable, conditioning, singular (P,), packed good, undecided (P, ceil(S/8)), margins."""
     count = poses.shape[0]
     n = int(robot.n)
     S = 2**n
@@ -151,21 +180,33 @@ def evaluate_chunk(
     conditioning = np.where(reachable & np.isfinite(conditioning), conditioning, 0.0)
     singular = reachable & (conditioning < singular_threshold)
     tested = reachable & ~singular
-    good = np.zeros((count, S), dtype=bool)
-    undecided = np.zeros((count, S), dtype=bool)
+    n_bytes = -(-S // 8)
+    good_bits = np.zeros((count, n_bytes), dtype=np.uint8)
+    undecided_bits = np.zeros((count, n_bytes), dtype=np.uint8)
     if tested.any():
         jacobians = np.asarray(kin.jacobian, dtype=float)[tested]
-        result = engine.test(jacobians, bounds)
-        g = np.asarray(result.good, dtype=bool)
-        u = np.asarray(result.undecided, dtype=bool)
         want = (int(tested.sum()), S)
-        if g.shape != want or u.shape != want:
-            raise SolverError(
-                f"engine {getattr(engine, 'name', engine)!r} returned good {g.shape}, "
-                f"undecided {u.shape}; expected {want}"
-            )
-        good[tested] = g & ~u  # an undecided test is never "good"
-        undecided[tested] = u
+        canonical = getattr(engine, "test_canonical", None)
+        if canonical is not None:  # exact engines: the half table, no undecided entries
+            half, _ = canonical(jacobians, bounds)
+            if half.shape != (want[0], S // 2):
+                raise SolverError(
+                    f"engine {getattr(engine, 'name', engine)!r} returned a half table "
+                    f"{half.shape}; expected {(want[0], S // 2)}"
+                )
+            g = np.concatenate([half, half[:, ::-1]], axis=1)
+            good_bits[tested] = np.packbits(g, axis=-1, bitorder="little")
+        else:
+            result = engine.test(jacobians, bounds)
+            g = np.asarray(result.good, dtype=bool)
+            u = np.asarray(result.undecided, dtype=bool)
+            if g.shape != want or u.shape != want:
+                raise SolverError(
+                    f"engine {getattr(engine, 'name', engine)!r} returned good {g.shape}, "
+                    f"undecided {u.shape}; expected {want}"
+                )
+            good_bits[tested] = np.packbits(g & ~u, axis=-1, bitorder="little")  # never both
+            undecided_bits[tested] = np.packbits(u, axis=-1, bitorder="little")
     margins = None
     if capacity is not None:
         from rpmap.capacity import capacity_for_chunk
@@ -175,15 +216,106 @@ def evaluate_chunk(
             robot, kin.jacobian, sign_matrix(n), capacity["load"], capacity["weights"],
             tested=tested, T_min=bounds.T_min, T_max=bounds.T_max,
         )
-    return ChunkResult(
-        index=int(chunk_index),
-        reachable=reachable,
-        conditioning=conditioning,
-        singular=singular,
-        good=np.packbits(good, axis=-1, bitorder="little"),
-        undecided=np.packbits(undecided, axis=-1, bitorder="little"),
-        capacity=margins,
-    )
+    return reachable, conditioning, singular, good_bits, undecided_bits, margins
+
+
+def evaluate_chunks(
+    robot: Any,
+    axes: Sequence[MapAxis],
+    chunk_size: int,
+    chunk_indices: Sequence[int],
+    engine: Any,
+    bounds: Any,
+    singular_threshold: float,
+    evaluate: Callable[[Any, np.ndarray], Any] | None = None,
+    capacity: dict[str, Any] | None = None,
+) -> list[ChunkResult]:
+    """Compute several chunks of a map in one task (see :func:`evaluate_chunk` for the rest).
+
+    The poses of consecutive chunks are evaluated together in blocks of ``BLOCK_POSES``; the
+    results do not depend on how chunks are grouped into tasks or blocks.
+
+    Returns
+    -------
+    list of ChunkResult
+        One per index of ``chunk_indices``, in that order.
+    """
+    evaluate = evaluate or _default_evaluate
+    indices = [int(k) for k in chunk_indices]
+    results: list[ChunkResult] = []
+    # runs of consecutive chunk indices share one pose array
+    runs: list[list[int]] = []
+    for k in indices:
+        if runs and runs[-1][-1] == k - 1:
+            runs[-1].append(k)
+        else:
+            runs.append([k])
+    for run in runs:
+        parts = [poses_of_chunk(axes, chunk_size, k) for k in run]
+        poses = np.concatenate(parts, axis=0)
+        blocks = [
+            _test_block(
+                robot, poses[i : i + BLOCK_POSES], engine, bounds, singular_threshold, evaluate,
+                capacity,
+            )
+            for i in range(0, poses.shape[0], BLOCK_POSES)
+        ]
+        reachable, conditioning, singular, good, undecided = (
+            np.concatenate([b[j] for b in blocks], axis=0) for j in range(5)
+        )
+        margins = None
+        if capacity is not None:
+            margins = {
+                key: np.concatenate([b[5][key] for b in blocks], axis=0) for key in blocks[0][5]
+            }
+        start = 0
+        for k, part in zip(run, parts, strict=True):
+            stop = start + part.shape[0]
+            results.append(
+                ChunkResult(
+                    index=k,
+                    reachable=reachable[start:stop],
+                    conditioning=conditioning[start:stop],
+                    singular=singular[start:stop],
+                    good=good[start:stop],
+                    undecided=undecided[start:stop],
+                    capacity=None
+                    if margins is None
+                    else {key: value[start:stop] for key, value in margins.items()},
+                )
+            )
+            start = stop
+    return results
+
+
+def _task_groups(pending: Sequence[int], chunk_size: int, n_jobs: int) -> list[list[int]]:
+    """Consecutive pending chunks grouped into tasks of about ``TASK_POSES`` poses.
+
+    With few chunks, tasks are made smaller so every worker gets some (at least 2 per worker
+    when there are enough chunks). With ``n_jobs == 1`` (in process, nothing to amortise) every
+    task is one chunk, so an interrupted run keeps every chunk finished before the interrupt.
+    """
+    if n_jobs == 1:
+        return [[int(k)] for k in pending]
+    per_task = max(1, TASK_POSES // max(1, chunk_size))
+    balanced = max(1, len(pending) // max(1, 2 * n_jobs))
+    per_task = min(per_task, balanced)
+    return [list(pending[i : i + per_task]) for i in range(0, len(pending), per_task)]
+
+
+def _dask_client(scheduler: str | None):
+    """A dask.distributed Client for ``scheduler`` (None: a new local cluster)."""
+    try:
+        from dask.distributed import Client
+    except ImportError as e:
+        raise RpmapError(
+            'the dask backend needs dask.distributed: pip install "rpmap[dask]" '
+            '(or pip install "dask[distributed]")'
+        ) from e
+    try:
+        return Client(scheduler) if scheduler else Client(processes=True)
+    except (OSError, TimeoutError, ValueError) as e:
+        raise RpmapError(f"cannot connect to the Dask scheduler {scheduler!r}: {e}") from e
 
 
 def _capacity_header(robot: Any, capacity: dict[str, Any]) -> dict[str, Any]:
@@ -210,6 +342,8 @@ def map_areas(
     command: str = "",
     evaluate: Callable[[Any, np.ndarray], Any] | None = None,
     capacity: dict[str, Any] | None = None,
+    backend: str = "loky",
+    scheduler: str | None = None,
 ) -> MapFile:
     """Compute the anti-backlash map of ``robot`` over a grid and write it to ``out_path``.
 
@@ -227,7 +361,9 @@ def map_areas(
         Poses per chunk; None: :data:`rpmap.grid.DEFAULT_CHUNK_SIZE`, or the work file's when
         resuming.
     n_jobs
-        Worker processes (joblib); results do not depend on it.
+        Worker processes (joblib, backend "loky"); results do not depend on it. With the dask
+        backend, values > 1 limit the tasks run at once; 1 or -1 use every worker thread of
+        the cluster.
     singular_threshold
         Conditioning below which a reachable pose is singular (not tested).
     out_path
@@ -244,14 +380,30 @@ def map_areas(
     capacity
         ``{"load": LoadSet | None, "weights": (m,) | None}``: also map the capacity margins of
         every sign vector into /capacity (issue 8), or None.
+    backend
+        ``"loky"`` (local worker processes) or ``"dask"`` (a Dask distributed cluster, through
+        joblib's Dask backend; needs ``pip install "rpmap[dask]"``). Same file either way.
+    scheduler
+        Dask scheduler address (``tcp://host:8786``) for the dask backend; None starts a local
+        cluster. Must be None for loky.
 
     Returns
     -------
     MapFile
         The finished map, read back from ``out_path``.
-    """
-    from joblib import Parallel, delayed
 
+    Raises
+    ------
+    RpmapError
+        Unknown backend, a scheduler without the dask backend, dask not installed, or a
+        scheduler that cannot be reached.
+    """
+    from joblib import delayed
+
+    if backend not in BACKENDS:
+        raise RpmapError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+    if scheduler is not None and backend != "dask":
+        raise RpmapError("a scheduler address needs the dask backend (--backend dask)")
     out_path = Path(out_path)
     if chunk_size is None:
         stored = peek_work_file(out_path) if resume else None
@@ -279,7 +431,13 @@ def map_areas(
         command=command,
         capacity=None if capacity is None else _capacity_header(robot, capacity),
     )
-    writer = resume_map(out_path, header) if resume else create_map(out_path, header)
+    client = _dask_client(scheduler) if backend == "dask" else None
+    try:
+        writer = resume_map(out_path, header) if resume else create_map(out_path, header)
+    except BaseException:
+        if client is not None:
+            client.close()
+        raise
     try:
         pending = writer.pending_chunks
         bar = None
@@ -298,22 +456,58 @@ def map_areas(
             )
         try:
             if pending:
+                workers = _worker_count(n_jobs, backend, client)
+                groups = _task_groups(pending, chunk_size, workers)
                 tasks = (
-                    delayed(evaluate_chunk)(
-                        robot, axes, chunk_size, k, engine, bounds, singular_threshold, evaluate,
-                        capacity,
+                    delayed(evaluate_chunks)(
+                        robot, axes, chunk_size, group, engine, bounds, singular_threshold,
+                        evaluate, capacity,
                     )
-                    for k in pending
+                    for group in groups
                 )
-                runner = Parallel(n_jobs=n_jobs, return_as="generator", pre_dispatch="2*n_jobs")
-                for chunk in runner(tasks):
-                    writer.write_chunk(chunk)
+                for chunks in _run_tasks(tasks, n_jobs, backend, client):
+                    writer.write_chunks(chunks)
                     if bar is not None:
-                        bar.update(1)
+                        bar.update(len(chunks))
         finally:
             if bar is not None:
                 bar.close()
-        writer.finalize()
+        label_many = None
+        if n_jobs != 1:
+
+            def label_many(masks: list, wraps: tuple) -> list:
+                from joblib import delayed
+
+                from rpmap.areas import label_areas
+
+                tasks = (delayed(label_areas)(mask, wraps) for mask in masks)
+                return list(_run_tasks(tasks, n_jobs, backend, client))
+
+        writer.finalize(label_many=label_many)
     finally:
         writer.close()
+        if client is not None:
+            client.close()
     return read_map(out_path)
+
+
+def _worker_count(n_jobs: int, backend: str, client: Any) -> int:
+    """How many tasks run at once: ``n_jobs``, or the cluster's threads (dask, n_jobs < 2)."""
+    if backend == "dask":
+        threads = sum(client.nthreads().values()) if client is not None else 0
+        return n_jobs if n_jobs > 1 else max(2, threads)
+    return n_jobs if n_jobs > 0 else max(1, os.cpu_count() or 1)
+
+
+def _run_tasks(tasks: Any, n_jobs: int, backend: str, client: Any) -> Any:
+    """Run joblib tasks, yielding their results in submission order."""
+    from joblib import Parallel, parallel_config
+
+    if backend == "dask":
+        with parallel_config(backend="dask", n_jobs=n_jobs if n_jobs > 1 else -1):
+            yield from Parallel(return_as="generator", pre_dispatch="2*n_jobs")(tasks)
+        return
+    if n_jobs == 1:  # in process: no pickling, no worker start-up
+        yield from Parallel(n_jobs=1, return_as="generator")(tasks)
+        return
+    yield from Parallel(n_jobs=n_jobs, return_as="generator", pre_dispatch="2*n_jobs")(tasks)

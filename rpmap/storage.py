@@ -34,7 +34,7 @@ import datetime as _dt
 import json
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -236,6 +236,7 @@ class MapWriter:
         self.out_path = Path(out_path)
         self.header = header
         self._f = file
+        self._datasets: dict[str, Any] | None = None  # open handles, made on the first write
 
     @property
     def pending_chunks(self) -> list[int]:
@@ -245,31 +246,75 @@ class MapWriter:
 
     def write_chunk(self, chunk: ChunkResult) -> None:
         """Write one chunk's results and mark it done; the file is flushed afterwards."""
-        h = self.header
-        start = chunk.index * h.chunk_size
-        stop = min(start + h.chunk_size, h.n_poses)
-        count = stop - start
-        if chunk.good.shape != (count, h.n_bytes) or chunk.undecided.shape != (count, h.n_bytes):
-            raise ResultFileError(
-                f"chunk {chunk.index}: result shape {chunk.good.shape}, "
-                f"expected {(count, h.n_bytes)}"
-            )
-        f = self._f
-        f["work/reachable"][start:stop] = chunk.reachable
-        f["work/conditioning"][start:stop] = chunk.conditioning
-        f["work/singular"][start:stop] = chunk.singular
-        f["result/good"][start:stop] = chunk.good
-        f["result/undecided"][start:stop] = chunk.undecided
-        if chunk.capacity is not None:
-            from rpmap.storage_capacity import write_capacity_rows
+        self.write_chunks([chunk])
 
-            write_capacity_rows(f, start, chunk.capacity)
+    def write_chunks(self, chunks: Sequence[ChunkResult]) -> None:
+        """Write several chunks' results, then mark them done; flushed before and after marking.
+
+        Runs of consecutive chunks are written with one HDF5 write per dataset (a task's chunks
+        arrive together), which is much cheaper than one write and two flushes per chunk. A chunk
+        is marked done only after its data has been flushed, so an interruption never leaves a
+        chunk marked done without its results.
+        """
+        h = self.header
+        f = self._f
+        if self._datasets is None:
+            self._datasets = {
+                name: f[name]
+                for name in (
+                    "work/reachable",
+                    "work/conditioning",
+                    "work/singular",
+                    "result/good",
+                    "result/undecided",
+                    "result/chunk_done",
+                )
+            }
+        ds = self._datasets
+        ordered = sorted(chunks, key=lambda c: c.index)
+        for chunk in ordered:
+            start = chunk.index * h.chunk_size
+            count = min(start + h.chunk_size, h.n_poses) - start
+            if chunk.good.shape != (count, h.n_bytes) or chunk.undecided.shape != (
+                count,
+                h.n_bytes,
+            ):
+                raise ResultFileError(
+                    f"chunk {chunk.index}: result shape {chunk.good.shape}, "
+                    f"expected {(count, h.n_bytes)}"
+                )
+        runs: list[list[ChunkResult]] = []
+        for chunk in ordered:
+            if runs and runs[-1][-1].index == chunk.index - 1:
+                runs[-1].append(chunk)
+            else:
+                runs.append([chunk])
+        for run in runs:
+            start = run[0].index * h.chunk_size
+            stop = min((run[-1].index + 1) * h.chunk_size, h.n_poses)
+
+            def joined(name: str, run: list[ChunkResult] = run) -> np.ndarray:
+                parts = [getattr(c, name) for c in run]
+                return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=0)
+
+            ds["work/reachable"][start:stop] = joined("reachable")
+            ds["work/conditioning"][start:stop] = joined("conditioning")
+            ds["work/singular"][start:stop] = joined("singular")
+            ds["result/good"][start:stop] = joined("good")
+            ds["result/undecided"][start:stop] = joined("undecided")
+            if run[0].capacity is not None:
+                from rpmap.storage_capacity import write_capacity_rows
+
+                for chunk in run:
+                    write_capacity_rows(f, chunk.index * h.chunk_size, chunk.capacity)
         f.flush()
-        f["result/chunk_done"][chunk.index] = True
+        for run in runs:
+            ds["result/chunk_done"][run[0].index : run[-1].index + 1] = True
         f.flush()
 
     def close(self) -> None:
         """Close the work file (it stays incomplete; --resume can continue it)."""
+        self._datasets = None
         if self._f is not None:
             self._f.close()
             self._f = None
@@ -280,8 +325,15 @@ class MapWriter:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def finalize(self) -> Path:
+    def finalize(self, label_many: LabelMany | None = None) -> Path:
         """Label areas, write the summary and the final file ``OUT``; remove the work file.
+
+        Parameters
+        ----------
+        label_many
+            ``label_many(masks, wraps) -> [(labels, n_areas), ...]``, one per mask, as
+            :func:`rpmap.areas.label_areas` would return them: lets the caller label several sign
+            vectors at once in its workers (:mod:`rpmap.batch` does). None: one by one here.
 
         Raises
         ------
@@ -330,8 +382,9 @@ class MapWriter:
             d.attrs["index_rule"] = "row k: " + INDEX_RULE
             signs.create_dataset("strings", data=strings)
             res = out.create_group("result")
-            res.create_dataset("good", data=good_all)
-            res.create_dataset("undecided", data=undecided_all)
+            bits_layout = _bits_layout(good_all.shape)
+            res.create_dataset("good", data=good_all, **bits_layout)
+            res.create_dataset("undecided", data=undecided_all, **bits_layout)
             res.create_dataset("chunk_done", data=np.asarray(src["result/chunk_done"][()]))
 
             # per-sign statistics; one unpacked bit column at a time keeps memory at O(P)
@@ -339,10 +392,8 @@ class MapWriter:
             undecided_count = np.zeros(S, dtype=np.int64)
             n_areas = np.zeros(S, dtype=np.int64)
             largest = np.zeros(S, dtype=np.int64)
-            for k in range(S):
-                byte, bit = divmod(k, 8)
-                good_count[k] = np.count_nonzero((good_all[:, byte] >> bit) & 1)
-                undecided_count[k] = np.count_nonzero((undecided_all[:, byte] >> bit) & 1)
+            good_count[:] = _bit_counts(good_all, S)
+            undecided_count[:] = _bit_counts(undecided_all, S)
             with_good = np.flatnonzero(good_count > 0)
             areas = out.create_group("areas")
             K = int(with_good.size)
@@ -361,12 +412,51 @@ class MapWriter:
             labels_ds.attrs["unit"] = "1"
             areas.create_dataset("sign_index", data=with_good.astype(np.int64))
             table_sign, table_id, table_size, table_share = [], [], [], []
+            one_row_chunks = K > 0 and labels_ds.chunks == (1, *shape)
+            row_of = {int(k): row for row, k in enumerate(with_good)}
+            done: dict[int, tuple[int, np.ndarray]] = {}  # sign -> (areas, sizes)
+            # sign vectors to label (the others are mirrors of one of them, s and -s alike)
+            to_label = [
+                int(k)
+                for k in with_good
+                if not (
+                    S - 1 - int(k) < int(k)
+                    and good_count[S - 1 - int(k)] > 0
+                    and np.array_equal(
+                        _bit_column(good_all, int(k)), _bit_column(good_all, S - 1 - int(k))
+                    )
+                )
+            ]
+            labelled: dict[int, tuple[np.ndarray, int]] = {}
+            group = LABEL_GROUP if label_many is not None else 1
+            labelling = set(to_label)
+            next_pos = 0  # to_label[next_pos:] are not labelled yet (same order as with_good)
             for row, k in enumerate(with_good):
-                byte, bit = divmod(int(k), 8)
-                good_k = ((good_all[:, byte] >> bit) & 1).astype(bool).reshape(shape)
-                labels, count = label_areas(good_k, wraps)
-                labels_ds[row] = labels
-                sizes = area_sizes(labels, count)
+                k = int(k)
+                mirror = S - 1 - k
+                if k in labelling and k not in labelled:  # label the next group of sign vectors
+                    batch = to_label[next_pos : next_pos + group]
+                    next_pos += len(batch)
+                    masks = [_bit_column(good_all, j).astype(bool).reshape(shape) for j in batch]
+                    if label_many is None:
+                        found = [label_areas(masks[0], wraps)]
+                    else:
+                        found = list(label_many(masks, wraps))
+                    labelled.update(zip(batch, found, strict=True))
+                if k not in labelling:
+                    # s and -s have the same good poses (always, for exact engines): same labels
+                    count, sizes = done[mirror]
+                    if one_row_chunks:
+                        origin = (row_of[mirror],) + (0,) * len(shape)
+                        _, raw = labels_ds.id.read_direct_chunk(origin)
+                        labels_ds.id.write_direct_chunk((row,) + (0,) * len(shape), raw)
+                    else:
+                        labels_ds[row] = labels_ds[row_of[mirror]]
+                else:
+                    labels, count = labelled.pop(k)
+                    labels_ds[row] = labels
+                    sizes = area_sizes(labels, count)
+                    done[k] = (count, sizes)
                 n_areas[k] = count
                 largest[k] = int(sizes.max()) if count else 0
                 table_sign.append(np.full(count, k, dtype=np.int64))
@@ -404,6 +494,49 @@ class MapWriter:
         os.replace(tmp, self.out_path)
         partial_path(self.out_path).unlink(missing_ok=True)
         return self.out_path
+
+
+# Sign vectors labelled together by a ``label_many`` callable of MapWriter.finalize.
+LABEL_GROUP = 8
+LabelMany = Callable[[list, tuple], Any]
+# Final-file /result/good and /result/undecided: gzip level and rows per HDF5 chunk.
+BITS_COMPRESSION_LEVEL = 1
+BITS_CHUNK_ROWS = 65536
+
+
+def _bits_layout(shape: tuple[int, int]) -> dict[str, Any]:
+    """h5py dataset options for the packed bit tables (P, B) of the final file (gzip)."""
+    P, B = shape
+    if P == 0:
+        return {}
+    return {
+        "chunks": (min(P, BITS_CHUNK_ROWS), B),
+        "compression": "gzip",
+        "compression_opts": BITS_COMPRESSION_LEVEL,
+    }
+
+
+def _bit_column(packed: np.ndarray, k: int) -> np.ndarray:
+    """Shape (P,) uint8 0/1: bit k of the little-endian packed rows ``packed`` (P, B)."""
+    byte, bit = divmod(int(k), 8)
+    return (packed[:, byte] >> bit) & 1
+
+
+def _bit_counts(packed: np.ndarray, S: int) -> np.ndarray:
+    """Shape (S,) int64: number of rows with bit k set, for packed rows (P, ceil(S/8)).
+
+    Works on contiguous byte columns, skipping all-zero ones (the undecided table of an exact
+    engine, sign vectors never good).
+    """
+    counts = np.zeros(8 * packed.shape[1], dtype=np.int64)
+    columns = np.ascontiguousarray(packed.T)  # one contiguous row per byte column
+    for byte in range(packed.shape[1]):
+        column = columns[byte]
+        if not column.any():
+            continue
+        for bit in range(8):
+            counts[8 * byte + bit] = np.count_nonzero(column & np.uint8(1 << bit))
+    return counts[:S]
 
 
 # Datasets counted in poses; every other dataset without a unit is dimensionless ("1").

@@ -27,6 +27,15 @@ def _make_engine(name: str, solver: str | None):
     return get_engine(name, solver)
 
 
+def _jobs_for(backend: str, jobs: int) -> int:
+    """Parallel tasks: ``-j`` as given; with the dask backend and no ``-j``, the whole cluster."""
+    from click.core import ParameterSource
+
+    ctx = click.get_current_context(silent=True)
+    given = ctx is not None and ctx.get_parameter_source("jobs") != ParameterSource.DEFAULT
+    return jobs if backend == "loky" or given else -1
+
+
 def summary_text(mf, limit: int = 20) -> str:
     """The plain-text summary table of a map file."""
     from rpmap.areas import AreaSummary, format_summary
@@ -74,7 +83,7 @@ def summary_text(mf, limit: int = 20) -> str:
     type=click.IntRange(min=1),
     default=2,
     show_default=True,
-    help="Worker processes.",
+    help="Worker processes (with --backend dask: tasks at once; default the whole cluster).",
 )
 @click.option(
     "-o",
@@ -96,6 +105,21 @@ def summary_text(mf, limit: int = 20) -> str:
     show_default=True,
     help="Reachable poses with sigma_min/sigma_max of J+ below this are singular, not tested.",
 )
+@click.option(
+    "--backend",
+    type=click.Choice(("loky", "dask")),
+    default="loky",
+    show_default=True,
+    help="Where the chunks run: local worker processes (loky), or a Dask distributed cluster "
+    '(dask; pip install "rpmap[dask]"). The map file is the same.',
+)
+@click.option(
+    "--scheduler",
+    metavar="ADDRESS",
+    default=None,
+    help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (with --backend dask; without it a "
+    "local cluster is started).",
+)
 @click.option("--resume", is_flag=True, help="Continue the unfinished OUTPUT.partial of a run.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar and no preamble.")
 @click.option(
@@ -114,6 +138,8 @@ def areas(
     output: str | None,
     chunk_size: int | None,
     singular_threshold: float,
+    backend: str,
+    scheduler: str | None,
     resume: bool,
     quiet: bool,
     with_capacity: bool,
@@ -158,7 +184,9 @@ def areas(
         n_chunks = count_chunks(math.prod(shape), chunk_size or DEFAULT_CHUNK_SIZE)
         click.echo(
             f"{robot.name}: {dims} = {math.prod(shape)} poses, {2**robot.n} sign vectors, "
-            f"engine {engine}, {jobs} jobs, {n_chunks} chunks; "
+            f"engine {engine}, "
+            + (f"dask at {scheduler or 'a local cluster'}" if backend == "dask" else f"{jobs} jobs")
+            + f", {n_chunks} chunks; "
             f"output {out} (up to ~{_format_bytes(estimate_output_bytes(shape, robot.n))})",
             err=True,
         )
@@ -171,13 +199,15 @@ def areas(
             feasibility_engine,
             bounds,
             chunk_size=chunk_size,
-            n_jobs=jobs,
+            n_jobs=_jobs_for(backend, jobs),
             singular_threshold=singular_threshold,
             out_path=out,
             resume=resume,
             progress=not quiet,
             command=command_line(),
             capacity=capacity,
+            backend=backend,
+            scheduler=scheduler,
         )
     except KeyboardInterrupt:
         click.echo(

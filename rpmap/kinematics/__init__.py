@@ -69,6 +69,32 @@ def as_poses(robot: Robot, poses: FloatArray) -> FloatArray:
     return poses
 
 
+#: :func:`jacobian_conditioning` takes σ_min/σ_max from the eigenvalues of J⁺ᵀJ⁺ (relative error
+#: ~1e-16 / conditioning²) and recomputes it by an SVD where it is below this (error <= ~1e-8).
+CONDITIONING_SVD_BELOW = 1e-4
+
+
+def jacobian_conditioning(jacobian: FloatArray) -> FloatArray:
+    """σ_min/σ_max of J⁺ at every pose, shape (P,) from ``jacobian`` (P, n, m), finite.
+
+    The eigenvalues of the m x m Gram matrix J⁺ᵀJ⁺ are σ²; they cost half an SVD. Their
+    rounding error is ~1e-16 σ_max², so where the ratio comes out below
+    ``CONDITIONING_SVD_BELOW`` it is recomputed from the singular values.
+    """
+    gram = np.matmul(np.swapaxes(jacobian, 1, 2), jacobian)
+    eig = np.linalg.eigvalsh(gram)  # ascending
+    largest = eig[:, -1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.sqrt(np.clip(eig[:, 0], 0.0, None) / largest)
+    ratio = np.where(largest > 0, ratio, 0.0)
+    redo = np.flatnonzero(ratio < CONDITIONING_SVD_BELOW)
+    if redo.size:
+        sv = np.linalg.svd(jacobian[redo], compute_uv=False)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio[redo] = np.where(sv[:, 0] > 0, sv[:, -1] / sv[:, 0], 0.0)
+    return ratio
+
+
 def evaluate_kinematics(robot: Robot, poses: FloatArray, hessians: bool = True) -> KinematicsResult:
     """Inverse kinematics of ``robot`` at every pose, vectorised.
 
@@ -126,8 +152,7 @@ def evaluate_kinematics(robot: Robot, poses: FloatArray, hessians: bool = True) 
         hessian[~leg_ok] = np.nan
     conditioning = np.zeros(P)
     if reachable.any():
-        sv = np.linalg.svd(jacobian[reachable], compute_uv=False)
-        conditioning[reachable] = sv[:, -1] / sv[:, 0]
+        conditioning[reachable] = jacobian_conditioning(jacobian[reachable])
     return KinematicsResult(
         reachable=reachable,
         leg_reachable=leg_ok,
@@ -139,4 +164,4 @@ def evaluate_kinematics(robot: Robot, poses: FloatArray, hessians: bool = True) 
     )
 
 
-__all__ = ["KinematicsResult", "as_poses", "evaluate_kinematics"]
+__all__ = ["KinematicsResult", "as_poses", "evaluate_kinematics", "jacobian_conditioning"]

@@ -73,6 +73,54 @@ def _axis_rotation(angle: FloatArray, axis: int, order: int) -> FloatArray:
     return R
 
 
+def _rotate_about(
+    points: list[FloatArray], axis: int, c: FloatArray, s: FloatArray
+) -> list[FloatArray]:
+    """Rotate points given as 3 component arrays (P, n) about base axis ``axis`` (cos c, sin s
+    of shape (P, 1))."""
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    out = list(points)
+    out[i] = c * points[i] - s * points[j]
+    out[j] = s * points[i] + c * points[j]
+    return out
+
+
+def _cross_axis(axis: int, points: list[FloatArray]) -> list[FloatArray]:
+    """e_axis x points (components (P, n)): the derivative of a rotation about the axis."""
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    out = [np.zeros_like(points[0])] * 3
+    out[i] = -points[j]
+    out[j] = points[i]
+    return out
+
+
+def _spatial_first_order(
+    angles: FloatArray, anchors: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """R a (P, n, 3) and its derivatives w.r.t. roll, pitch, yaw (P, n, 3, 3) for R = Rz Ry Rx.
+
+    Uses dRx/droll = [e_x]x Rx (and alike): d(Rz Ry Rx a)/droll = Rz Ry (e_x x Rx a), etc.;
+    elementwise on (P, n) component arrays instead of batched 3 x 3 products.
+    """
+    cos = np.cos(angles)[:, :, None]  # (P, 3, 1)
+    sin = np.sin(angles)[:, :, None]
+    P, n = angles.shape[0], anchors.shape[0]
+    a = [np.broadcast_to(anchors[:, k], (P, n)) for k in range(3)]
+    q1 = _rotate_about(a, 0, cos[:, 0], sin[:, 0])
+    q2 = _rotate_about(q1, 1, cos[:, 1], sin[:, 1])
+    p_rel = _rotate_about(q2, 2, cos[:, 2], sin[:, 2])
+    d_roll = _rotate_about(
+        _rotate_about(_cross_axis(0, q1), 1, cos[:, 1], sin[:, 1]), 2, cos[:, 2], sin[:, 2]
+    )
+    d_pitch = _rotate_about(_cross_axis(1, q2), 2, cos[:, 2], sin[:, 2])
+    d_yaw = _cross_axis(2, p_rel)
+    derivatives = np.empty((P, n, 3, 3))
+    for k, d in enumerate((d_roll, d_pitch, d_yaw)):
+        for c in range(3):
+            derivatives[:, :, c, k] = d[c]
+    return np.stack(p_rel, axis=-1), derivatives
+
+
 def anchor_points(
     kind: PlatformKind, poses: FloatArray, anchors: FloatArray, second: bool = True
 ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
@@ -114,6 +162,9 @@ def anchor_points(
         return p, p_X, p_AA
     # spatial: R = Rz(yaw) Ry(pitch) Rx(roll); derivative orders per factor
     angles = poses[:, 3:6]
+    if not second:
+        p_rel, p_X[:, :, :, 3:] = _spatial_first_order(angles, anchors)
+        return position[:, None, :] + p_rel, p_X, None
     orders_needed = 3 if second else 2
     factors = [
         [_axis_rotation(angles[:, a], a, order) for order in range(orders_needed)] for a in range(3)
