@@ -113,15 +113,15 @@ def anti_backlash_oracle(J: np.ndarray, s: np.ndarray, lo: np.ndarray, hi: np.nd
 # degenerate robots and grids
 
 
-def test_every_pose_unreachable_gives_an_empty_map(tmp_path):
-    # Current behaviour: a map that says 0 tested, exit 0 (see the report: an error "no reachable
-    # pose on the grid", exit 2, would be friendlier).
+def test_every_pose_unreachable_gives_an_empty_map_and_exit_2(tmp_path):
+    # The summary and the (empty) map are written; the command then says nothing was tested.
     out = tmp_path / "far.h5"
     result = invoke(
         ["areas", PLANAR_3RR, "--grid", "x=5:6:3", "--grid", "y=5:6:3", "-o", out, "-q", "-j", "1"]
     )
-    assert result.exit_code == 0, result.output
+    assert result.exit_code == 2, result.output
     assert "reachable: 0" in result.output and "tested: 0" in result.output
+    assert "no pose of the grid is reachable and non-singular" in result.output
     mf = read_map(out)
     assert mf.n_tested == 0 and not mf.reachable.any() and mf.good_bits.sum() == 0
     # consumers of the empty map: a clear refusal or an honest empty answer, never a traceback
@@ -136,7 +136,7 @@ def test_coincident_base_points_are_singular_everywhere(tmp_path, engine):
     robot = write_robot(tmp_path / "coincident.yaml", COINCIDENT)
     out = tmp_path / f"c_{engine}.h5"
     result = invoke(["areas", robot, "--engine", engine, "-o", out, "-q", "-j", "1"])
-    assert result.exit_code == 0, result.output
+    assert result.exit_code == 2, result.output  # nothing could be tested: said, not hidden
     mf = read_map(out)
     # three identical legs: J⁺ has rank 1 < m = 2 at every reachable pose
     assert mf.reachable.any() and np.array_equal(mf.singular, mf.reachable)
@@ -150,8 +150,8 @@ def test_every_pose_singular_by_threshold(tmp_path):
         ["areas", PLANAR_3RR, *SMALL_3RR, "--singular-threshold", "1.0", "-o", out, "-q"]
         + ["-j", "1"]
     )
-    assert result.exit_code == 0, result.output
     mf = read_map(out)
+    assert result.exit_code == (0 if mf.n_tested else 2), result.output
     # σ_min/σ_max < 1 unless J⁺ is isotropic: (almost) every reachable pose is singular
     assert mf.n_tested == int(np.count_nonzero(mf.reachable & ~mf.singular))
     assert mf.n_tested <= 1

@@ -13,6 +13,71 @@ from rpmap.cli.common import command_line
 ENGINE_NAMES = ("nullspace", "qp", "lp")
 
 
+#: Per-test (pose × canonical sign vector) times measured on the reference machine
+#: (benchmarks/RESULTS.md), rounded up; the nullspace engine's is per pose. They make estimates,
+#: not promises.
+SECONDS_PER_TEST = {"qp": 3e-4, "lp": 1.5e-3}
+SECONDS_PER_NULLSPACE_POSE = 2e-5
+#: A qp/lp run estimated longer than this is refused without --force.
+MAX_SOLVER_HOURS = 24.0
+#: qp/lp solve one problem per canonical sign vector: above this many per pose (n > 13) they are
+#: refused without --force — the nullspace engine decides all of them exactly at once.
+MAX_SOLVER_SIGNS = 4096
+
+
+def estimate_seconds(engine: str, n_poses: int, n: int, jobs: int) -> float:
+    """Rough wall time of a map: every pose tested, 2**(n−1) tests per pose for qp/lp."""
+    if engine == "nullspace":
+        per_pose = SECONDS_PER_NULLSPACE_POSE * max(1.0, 2 ** (n - 8))
+    else:
+        per_pose = SECONDS_PER_TEST[engine] * 2 ** (n - 1)
+    return n_poses * per_pose / max(1, jobs)
+
+
+def check_resources(
+    out: Path, n_bytes: int, engine: str, n: int, seconds: float, force: bool
+) -> None:
+    """Refuse, with the estimate, a run whose file would not fit the free disk space, or a qp/lp
+    run estimated to take longer than MAX_SOLVER_HOURS or with more than MAX_SOLVER_SIGNS solves per
+    pose (``--force`` overrides them)."""
+    import shutil
+
+    from rpmap.errors import RpmapError
+
+    if force:
+        return
+    folder = out.resolve().parent
+    if folder.is_dir():
+        free = shutil.disk_usage(folder).free
+        if n_bytes > free:
+            raise RpmapError(
+                f"{out}: the map needs up to ~{_format_bytes(n_bytes)} but {folder} has "
+                f"{_format_bytes(free)} free; use a coarser --grid, another -o, or --force"
+            )
+    if engine != "nullspace" and 2 ** (n - 1) > MAX_SOLVER_SIGNS:
+        raise RpmapError(
+            f"--engine {engine} solves one problem per sign vector: {2 ** (n - 1)} per pose for "
+            f"n = {n} drives, about {_format_seconds(seconds)} for this grid; the nullspace "
+            f"engine decides them exactly at once (or use --force)"
+        )
+    if engine != "nullspace" and seconds > MAX_SOLVER_HOURS * 3600:
+        raise RpmapError(
+            f"--engine {engine} would take about {_format_seconds(seconds)} for this grid "
+            f"(a solve per pose and sign vector); use the nullspace engine, a coarser --grid, "
+            f"or --force"
+        )
+
+
+def _format_seconds(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s" if seconds >= 1 else "< 1 s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 2 * 86400:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.0f} days"
+
+
 def _format_bytes(n: int) -> str:
     for unit in ("B", "kB", "MB", "GB"):
         if n < 1000 or unit == "GB":
@@ -129,6 +194,12 @@ def summary_text(mf, limit: int = 20) -> str:
     help="Also map the capacity margin of every sign vector (the load reserve, see rpmap capacity).",
 )
 @capacity_options
+@click.option(
+    "--force",
+    is_flag=True,
+    help="Run even when the estimated file size exceeds the free disk space, or the qp/lp engine "
+    "would take more than 24 h or more than 4096 solves per pose.",
+)
 def areas(
     robot_file: str,
     engine: str,
@@ -147,6 +218,7 @@ def areas(
     box_text: str | None,
     ball: float,
     weights_text: str | None,
+    force: bool,
 ) -> None:
     """Map the anti-backlash areas of ROBOT_FILE over its workspace grid.
 
@@ -179,6 +251,9 @@ def areas(
         raise PoseError("--load, --load-box, --load-ball and --weights need --capacity")
     out = Path(output) if output else Path(f"{Path(robot_file).stem}.areas.h5")
     shape = grid_shape(axes)
+    n_bytes = estimate_output_bytes(shape, robot.n)
+    seconds = estimate_seconds(engine, math.prod(shape), robot.n, _jobs_for(backend, jobs))
+    check_resources(out, n_bytes, engine, robot.n, seconds, force)
     if not quiet:
         dims = " x ".join(f"{a.name} {a.values.size}{' (wraps)' if a.wraps else ''}" for a in axes)
         n_chunks = count_chunks(math.prod(shape), chunk_size or DEFAULT_CHUNK_SIZE)
@@ -187,7 +262,8 @@ def areas(
             f"engine {engine}, "
             + (f"dask at {scheduler or 'a local cluster'}" if backend == "dask" else f"{jobs} jobs")
             + f", {n_chunks} chunks; "
-            f"output {out} (up to ~{_format_bytes(estimate_output_bytes(shape, robot.n))})",
+            f"output {out} (up to ~{_format_bytes(n_bytes)}); "
+            f"estimated time {_format_seconds(seconds)}",
             err=True,
         )
         if not resume and partial_path(out).exists():
@@ -216,6 +292,12 @@ def areas(
         )
         sys.exit(130)
     click.echo(summary_text(mf))
+    if mf.n_tested == 0:
+        raise PoseError(
+            f"no pose of the grid is reachable and non-singular: nothing was tested "
+            f"({int(mf.reachable.sum())} reachable, {int(mf.singular.sum())} singular; "
+            f"the empty map is in {out}); check the workspace grid and --singular-threshold"
+        )
     if capacity is not None:
         from rpmap.cli.capacity import summary_lines
         from rpmap.storage_capacity import read_capacity

@@ -64,6 +64,14 @@ Cost per pose: C(n, r) * 2 * 4**(r-1) candidate vertices times n checks. That is
 robots of the thesis (r = 1, 2) and for r up to ~4-5 with n <= 8; ``MAX_CANDIDATES`` guards the
 rest. ``NullspaceEngine(method="vertices")`` uses it everywhere (the tested reference).
 
+Facet method (r >= 3 when it is cheaper: large redundancy, e.g. n = 16)
+---------------------------------------------------------------------
+:mod:`rpmap.feasibility.facets` decides the same bounded problem from the other side: s is good iff
+0 lies in the force zonotope {J⁺ᵀ D(s) T : bounds}, i.e. in the slab of every facet normal, and the
+facet normals come from the (m−1)-subsets of generators. Its cost, C(n, m−1)·2^(m−1) marks per pose,
+is what makes n = 16 drives (65 536 sign vectors) exact in a fraction of a second per pose. It takes
+the generators as an orthonormal basis of range(N)⊥ = range(J⁺) and the same ``BOX_RTOL``.
+
 Both methods see J⁺ with unit columns (A = J⁺ᵀ with unit rows): scaling a drive's column does
 not change null(J⁺ᵀ), and the rank test then does not depend on the units of X.
 """
@@ -85,6 +93,7 @@ from rpmap.feasibility.base import (
     check_jacobians,
     normalised_equality_rows,
 )
+from rpmap.feasibility.facets import facet_work, good_half_facets
 
 #: Rank of J⁺ at a pose: number of singular values > RANK_RTOL * the largest one.
 RANK_RTOL = 1e-10
@@ -351,13 +360,30 @@ def good_half_vertices(N: FloatArray, lo: FloatArray, hi: FloatArray) -> BoolArr
     return half
 
 
+def _facets_are_cheaper(n: int, r: int) -> bool:
+    """Whether the facet method (work ~ C(n, m−1)·2^(m−1)) beats the vertex method
+    (~ C(n, r)·2·4^(r−1) candidate vertices) for n drives and redundancy r; m = n − r."""
+    vertex_work = comb(n, r) * 2 * 4 ** (r - 1)
+    return facet_work(n, n - r) < vertex_work
+
+
+def _orthogonal_complement(N: FloatArray) -> FloatArray:
+    """(P, n, m) orthonormal bases of range(N)⊥ = range(J⁺): the facet method's generators."""
+    P, n, r = N.shape
+    Q, _ = np.linalg.qr(N, mode="complete")
+    return Q[:, :, r:]
+
+
 def _good_half_of_basis(
     N: FloatArray, lo: FloatArray, hi: FloatArray, method: str, counts: dict[str, int]
 ) -> BoolArray:
     """Canonical-half table for poses with orthonormal null-space bases N (P, n, r)."""
-    r = N.shape[2]
+    P, n, r = N.shape
+    if method != "vertices" and r > 2 and _facets_are_cheaper(n, r):
+        counts["facets"] += P
+        return good_half_facets(_orthogonal_complement(N), lo, hi)
     if method == "vertices" or r > 2:
-        counts["vertices"] += N.shape[0]
+        counts["vertices"] += P
         return good_half_vertices(N, lo, hi)
     if r == 1:
         counts["closed_form"] += N.shape[0]
@@ -418,7 +444,7 @@ class NullspaceEngine:
         lo = bounds.T_min / scale
         hi = bounds.T_max_eff / scale
         half = np.zeros((P, 2 ** (n - 1)), dtype=bool)
-        counts = {"closed_form": 0, "chambers": 0, "vertices": 0, "svd": 0}
+        counts = {"closed_form": 0, "chambers": 0, "vertices": 0, "facets": 0, "svd": 0}
         slow = np.arange(P)
         if self.method == "fast" and n - m <= 2:
             slow_parts = []

@@ -76,6 +76,9 @@ SOLVER_PACKAGES = {
     "scs": "scs",
 }
 
+#: Seconds one HiGHS QP solve may take before it counts as undecided.
+HIGHS_TIME_LIMIT = 10.0
+
 
 def _check_installed(solver: str) -> None:
     import qpsolvers
@@ -188,6 +191,10 @@ class QPEngine:
         _check_installed(self.solver)
         _check_installed(self.fallback)
         self.settings = dict(settings or {})
+        if solver == "highs":
+            # HiGHS's QP solver can run without end on some degenerate problems: a time limit
+            # turns that into an undecided answer (then retried with the fallback solver).
+            self.settings.setdefault("time_limit", HIGHS_TIME_LIMIT)
         self.fallback_settings = dict(fallback_settings or {})
 
     @property

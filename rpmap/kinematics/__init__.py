@@ -106,6 +106,12 @@ def evaluate_kinematics(robot: Robot, poses: FloatArray, hessians: bool = True) 
         Compute the Hessians (the area maps need only J⁺; without them ``hessian`` is None).
     """
     poses = as_poses(robot, poses)
+    # absurd poses (1e300 m) overflow to inf/NaN, which the closure tests read as unreachable
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _evaluate(robot, poses, hessians)
+
+
+def _evaluate(robot: Robot, poses: FloatArray, hessians: bool) -> KinematicsResult:
     P, m, n = poses.shape[0], robot.m, robot.n
     p, p_X, p_AA = anchor_points(robot.platform, poses, robot.anchors, second=hessians)
     angular = np.flatnonzero(robot.angular)
