@@ -205,3 +205,29 @@ def test_foreign_file_is_refused(tmp_path):
         f.attrs["format"] = "something-else"
     with pytest.raises(ResultFileError, match="not an rpmap stiffness file"):
         read_stiffness_file(path)
+
+
+def test_eval_along_a_trajectory_result(tmp_path):
+    """eval --trajectory: the drive forces of each cycle point reproduce its F_X, and K_Xa is
+    Σ T_k H_k with that point's forces (independent evaluation through the kinematics)."""
+    import json
+
+    from rpmap.kinematics import evaluate_kinematics
+    from rpmap.robot import load_robot
+    from rpmap.storage_trajectory import read_trajectory_file
+
+    out = tmp_path / "c.h5"
+    cycle = Path(PLANAR_3RR).parent.parent / "configs" / "circle_3rr.yaml"
+    r = invoke(["trajectory", PLANAR_3RR, cycle, "--t-min", "0.02", "-q", "-o", out])
+    assert r.exit_code == 0, r.output
+    r = invoke(["stiffness", "eval", PLANAR_3RR, "--trajectory", out, "--json"])
+    assert r.exit_code == 0, r.output
+    records = json.loads(r.output)
+    tf = read_trajectory_file(out)
+    assert len(records) == len(tf.arrays["t"])
+    np.testing.assert_allclose([rec["F_e"] for rec in records], tf.arrays["F_X"], atol=1e-9)
+    robot = load_robot(PLANAR_3RR)
+    kin = evaluate_kinematics(robot, robot.from_file_units(tf.arrays["X"]))
+    expected = np.einsum("pk,pkij->pij", tf.arrays["T_a"], kin.hessian)
+    np.testing.assert_allclose([rec["K_Xa"] for rec in records], expected, rtol=1e-12, atol=1e-12)
+    assert invoke(["stiffness", "eval", PLANAR_3RR, "--trajectory", out, "--forces", "1,1,1"]).exit_code == 2

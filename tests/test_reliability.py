@@ -481,3 +481,32 @@ def test_same_command_twice_gives_identical_files(tmp_path, jobs):
         assert result.exit_code == 0, result.output
         touts.append(d / "t.h5")
     assert_same_files(*touts, ignore_attrs=VOLATILE_ATTRS)
+
+
+# ------------------------------------------------------------------------------------------------
+# resource limits
+
+
+def test_a_map_that_would_not_fit_the_disk_is_refused_with_its_estimate(tmp_path, monkeypatch):
+    import shutil
+    from collections import namedtuple
+
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage(10**6, 10**6 - 100, 100))
+    out = tmp_path / "big.h5"
+    result = invoke(["areas", PLANAR_3RR, *SMALL_3RR, "-o", out, "-q", "-j", "1"])
+    assert_one_line_error(result)
+    assert "100 B free" in result.output and "--force" in result.output
+    assert not out.exists()
+    result = invoke(["areas", PLANAR_3RR, *SMALL_3RR, "-o", out, "-q", "-j", "1", "--force"])
+    assert result.exit_code == 0, result.output
+    assert read_map(out).n_tested > 0
+
+
+def test_a_solver_run_of_days_is_refused_with_its_estimate(tmp_path):
+    result = invoke(["areas", str(ROOT / "robots" / "octapod.yaml"), "--engine", "lp", "--grid",
+                     "x=-0.1:0.1:40", "--grid", "y=-0.1:0.1:40", "-q", "-o", tmp_path / "x.h5"])
+    assert_one_line_error(result)
+    import re
+
+    assert re.search(r"about [\d.]+ (h|days)", result.output) and "--force" in result.output

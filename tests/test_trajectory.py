@@ -412,3 +412,18 @@ def test_nearest_grid_pose_and_off_grid_points():
     np.testing.assert_array_equal(
         on_grid_mask(axes, wraps, X, idx), [True, True, False, False, True]
     )
+
+
+def test_csv_output_equals_the_hdf5_file(tmp_path):
+    out, csv_path = tmp_path / "c.h5", tmp_path / "c.csv"
+    args = ["trajectory", str(ROBOTS / "planar_3rr.yaml"), str(CONFIGS / "circle_3rr.yaml"),
+            "--t-min", "0.02", "-q", "-o", str(out), "--csv", str(csv_path)]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 0, result.output
+    rows = np.genfromtxt(csv_path, delimiter=",", names=True, dtype=None, encoding="utf-8")
+    with h5py.File(out) as f:
+        assert len(rows) == f["t"].shape[0]
+        np.testing.assert_array_equal(rows["t"], f["t"][()])
+        np.testing.assert_array_equal(rows["x"], f["X"][:, 0])
+        np.testing.assert_array_equal(rows["T_3N_m"], f["T_a"][:, 2])
+        assert set(rows["sign"]) == {f.attrs["sign"]}

@@ -40,6 +40,24 @@ def _gear_ratio(robot, text: str | None) -> np.ndarray | None:
     return None if np.all(g == 1.0) else g
 
 
+def _trajectory_points(robot, path: str) -> tuple[np.ndarray, np.ndarray]:
+    """Poses (P, m) in m/rad and drive forces T_a (P, n) of a trajectory result of this robot;
+    points where no force was found are left out."""
+    from rpmap.errors import ResultFileError
+    from rpmap.storage_trajectory import read_trajectory_file
+
+    tf = read_trajectory_file(path)
+    T_a, X = tf.arrays["T_a"], tf.arrays["X"]
+    if tf.coordinates != robot.coordinates or T_a.shape[1] != robot.n:
+        raise ResultFileError(
+            f"{path}: a trajectory of another robot ({tf.attrs.get('robot_name')})"
+        )
+    solved = np.all(np.isfinite(T_a), axis=1)
+    if not solved.any():
+        raise ResultFileError(f"{path}: no point of the trajectory has drive forces")
+    return robot.from_file_units(X[solved]), T_a[solved]
+
+
 def _poses(robot, pose_texts, poses_file, grids, circle):
     """(poses (P, m) m/rad, grid dict or None, circle angles or None) from the pose options."""
     given = sum([bool(pose_texts), poses_file is not None, circle is not None])
@@ -127,9 +145,17 @@ def stiffness() -> None:
 @click.option(
     "--forces",
     "forces_text",
-    required=True,
+    default=None,
     metavar="T1,…,Tn",
     help="Drive forces/torques T (N, N·m), held constant.",
+)
+@click.option(
+    "--trajectory",
+    "trajectory_file",
+    default=None,
+    metavar="RESULT.h5",
+    type=click.Path(dir_okay=False),
+    help="Instead of poses and --forces: every point of an rpmap trajectory result, with its T_a.",
 )
 @click.option(
     "--gear-ratio",
@@ -159,23 +185,30 @@ def eval_(
     grids,
     circle,
     forces_text,
+    trajectory_file,
     gear_text,
     direction_texts,
     n_directions,
     as_json,
 ) -> None:
-    """K_Xa (4.1.7a), K_Xp (4.1.8), K_X, eigenvalues and K_S at poses for given drive forces."""
+    """K_Xa (4.1.7a), K_Xp (4.1.8), K_X, eigenvalues and K_S at poses for given drive forces
+    (or along a trajectory result, with the drive forces found there)."""
     from rpmap.kinematics import evaluate_kinematics
     from rpmap.stiffness import directional_stiffness, evaluate_stiffness, sample_directions
 
     robot = open_robot(robot_file)
-    poses, _, _ = _poses(robot, pose_texts, poses_file, grids, circle)
-    T = _floats(forces_text, "--forces", robot.n)
+    if (forces_text is None) == (trajectory_file is None):
+        raise PoseError("give exactly one of --forces and --trajectory")
+    if trajectory_file is not None:
+        poses, T = _trajectory_points(robot, trajectory_file)
+    else:
+        poses, _, _ = _poses(robot, pose_texts, poses_file, grids, circle)
+        T = _floats(forces_text, "--forces", robot.n)
     gear = _gear_ratio(robot, gear_text)
     kin = evaluate_kinematics(robot, poses)
     J = kin.jacobian if gear is None else kin.jacobian * gear[None, :, None]
     res = evaluate_stiffness(kin.jacobian, kin.hessian, T, robot.k_phi, gear_ratio=gear)
-    F_e = np.einsum("pkm,k->pm", J, T)
+    F_e = np.einsum("pkm,pk->pm", J, np.broadcast_to(T, (len(poses), robot.n)))
     dirs = [_floats(t, "--direction", robot.m) for t in direction_texts]
     sampled = sample_directions(robot.m, n_directions) if n_directions else None
     records = []

@@ -86,6 +86,14 @@ def _fmt_float(v: float) -> str:
     help="Number of randomly perturbed cycles to re-solve (0: skip).",
 )
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the perturbations.")
+@click.option(
+    "--csv",
+    "csv_file",
+    default=None,
+    metavar="FILE.csv",
+    type=click.Path(dir_okay=False),
+    help="Also write one row per point: t, X (m, deg), F_e, F_D, F_X, T_a, status, sign, rho.",
+)
 @click.option("-q", "--quiet", is_flag=True, help="Print the result summary only.")
 def trajectory(
     robot_file: str,
@@ -102,6 +110,7 @@ def trajectory(
     perturb: float,
     samples: int,
     seed: int,
+    csv_file: str | None,
     quiet: bool,
 ) -> None:
     """Find a sign vector that keeps the backlash closed over the work cycle CYCLE.yaml
@@ -293,6 +302,49 @@ def trajectory(
     )
     if not quiet:
         click.echo(f"wrote {out}", err=True)
+    if csv_file:
+        _write_csv(csv_file, robot, arrays, n)
+        if not quiet:
+            click.echo(f"wrote {csv_file}", err=True)
+
+
+def _write_csv(path: str, robot, arrays: dict, n: int) -> None:
+    """One row per cycle point; column names carry the unit (angles in deg)."""
+    import csv
+
+    from rpmap.signs import sign_string
+
+    coords = robot.file_coordinate_names()
+    load = [f"{c}[{u}]" for c, u in zip(robot.coordinates, robot.load_units, strict=True)]
+    header = [
+        "t",
+        *coords,
+        *(f"F_e_{c}" for c in load),
+        *(f"F_D_{c}" for c in load),
+        *(f"F_X_{c}" for c in load),
+        *(f"T_{k + 1}[{u}]" for k, u in enumerate(robot.force_units)),
+        "status",
+        "sign",
+        "rho",
+    ]
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        for p in range(len(arrays["t"])):
+            k = int(arrays["sign_index"][p])
+            writer.writerow(
+                [
+                    repr(float(arrays["t"][p])),
+                    *(
+                        repr(float(v))
+                        for key in ("X", "F_e", "F_D", "F_X", "T_a")
+                        for v in arrays[key][p]
+                    ),
+                    int(arrays["status"][p]),
+                    sign_string(k, n) if k >= 0 else "",
+                    repr(float(arrays["rho"][p])),
+                ]
+            )
 
 
 #: Points outside the area listed one per line; the rest are counted.
