@@ -23,7 +23,11 @@ def invoke(args, cwd=None):
     runner = CliRunner()
     if cwd is None:
         return runner.invoke(main, [str(a) for a in args], catch_exceptions=False)
-    with runner.isolated_filesystem(temp_dir=cwd):
+    import contextlib
+    import tempfile
+
+    # a fresh folder inside cwd, as the deprecated CliRunner.isolated_filesystem(temp_dir=cwd) did
+    with contextlib.chdir(tempfile.mkdtemp(dir=cwd)):
         return runner.invoke(main, [str(a) for a in args], catch_exceptions=False)
 
 

@@ -26,7 +26,11 @@ CONFIGS = ROOT / "configs"
 
 def run(args, cwd):
     runner = CliRunner()
-    with runner.isolated_filesystem(temp_dir=cwd):
+    import contextlib
+    import tempfile
+
+    # a fresh folder inside cwd, as the deprecated CliRunner.isolated_filesystem(temp_dir=cwd) did
+    with contextlib.chdir(tempfile.mkdtemp(dir=cwd)):
         result = runner.invoke(main, [str(a) for a in args], catch_exceptions=False)
         files = {p.name: p.resolve() for p in Path(".").iterdir()}
     return result, files
