@@ -11,6 +11,7 @@ engines decide the canonical half (indices k < 2**(n-1), drive 0 '+') and mirror
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -319,3 +320,44 @@ def normalised_equality_rows(J: FloatArray) -> FloatArray:
     A = np.swapaxes(J, 1, 2)
     norms = np.linalg.norm(A, axis=2, keepdims=True)
     return A / np.where(norms > 0, norms, 1.0)
+
+
+#: One attempt at a (pose, sign) test: (A (m, n) = J⁺ᵀD(s) with unit rows, lo, hi) →
+#: (outcome, unconfirmed) with outcome 1 good, 0 not good, −1 undecided, and ``unconfirmed`` True
+#: when the solver claimed infeasibility without a certificate that checked.
+Attempt = Callable[[FloatArray, FloatArray, FloatArray], tuple[int, bool]]
+
+
+def decide_each_sign(
+    jacobians: npt.ArrayLike, bounds: DriveBounds, attempts: Sequence[Attempt]
+) -> tuple[np.ndarray, int, int, int]:
+    """The solver engines' loop: every pose and canonical sign vector, each attempt in turn until
+    one decides (the later ones are the retries).
+
+    Returns
+    -------
+    outcome : (P, 2**(n−1)) int8 — 1 good, 0 not good, −1 undecided after every attempt.
+    n_solves, n_retries, n_unconfirmed : counts over all tests.
+    """
+    J = check_jacobians(jacobians, bounds)
+    P, n, _ = J.shape
+    scale = float(np.max(bounds.T_max_eff))  # forces ≤ 1: solver tolerances become meaningful
+    lo, hi = bounds.T_min / scale, bounds.T_max_eff / scale
+    from rpmap.signs import sign_matrix
+
+    signs = sign_matrix(n)[: 2 ** (n - 1)].astype(np.float64)
+    A_all = normalised_equality_rows(J)
+    outcome = np.empty((P, signs.shape[0]), dtype=np.int8)
+    n_solves = n_retries = n_unconfirmed = 0
+    for p in range(P):
+        for k, s in enumerate(signs):
+            A = A_all[p] * s
+            for i, attempt in enumerate(attempts):
+                result, unconfirmed = attempt(A, lo, hi)
+                n_solves += 1
+                n_retries += i > 0
+                n_unconfirmed += bool(unconfirmed)
+                if result != -1:
+                    break
+            outcome[p, k] = result
+    return outcome, n_solves, n_retries, n_unconfirmed

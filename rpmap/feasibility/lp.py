@@ -44,13 +44,11 @@ from rpmap.feasibility.base import (
     DriveBounds,
     FeasibilityResult,
     FloatArray,
-    check_jacobians,
-    normalised_equality_rows,
+    decide_each_sign,
     polish_point,
     verify_infeasibility,
     verify_point,
 )
-from rpmap.signs import sign_matrix
 
 #: HiGHS primal feasibility tolerance on the scaled problem (forces <= 1). Must be well below
 #: T_min / T_max_eff (>= 1 / MAX_FORCE_RATIO = 1e-6 by default).
@@ -162,24 +160,14 @@ class LPEngine:
         bounds
             Drive bounds T_min, T_max (n,).
         """
-        J = check_jacobians(jacobians, bounds)
-        P, n, _ = J.shape
-        scale = float(np.max(bounds.T_max_eff))
-        lo, hi = bounds.T_min / scale, bounds.T_max_eff / scale
-        signs = sign_matrix(n)[: 2 ** (n - 1)].astype(np.float64)
-        A_all = normalised_equality_rows(J)
-        outcome = np.empty((P, signs.shape[0]), dtype=np.int8)
-        n_solves = n_retries = 0
-        for p in range(P):
-            for k, s in enumerate(signs):
-                A = A_all[p] * s
-                result = solve_lp_feasibility(A, lo, hi, self.method, self.options)
-                n_solves += 1
-                if result == UNDECIDED:
-                    n_retries += 1
-                    n_solves += 1
-                    result = solve_lp_feasibility(A, lo, hi, self.retry_method, self.retry_options)
-                outcome[p, k] = result
+        attempts = [
+            lambda A, lo, hi: (solve_lp_feasibility(A, lo, hi, self.method, self.options), False),
+            lambda A, lo, hi: (
+                solve_lp_feasibility(A, lo, hi, self.retry_method, self.retry_options),
+                False,
+            ),
+        ]
+        outcome, n_solves, n_retries, _ = decide_each_sign(jacobians, bounds, attempts)
         return FeasibilityResult.from_canonical(
             outcome == GOOD,
             outcome == UNDECIDED,

@@ -50,14 +50,12 @@ from rpmap.feasibility.base import (
     DriveBounds,
     FeasibilityResult,
     FloatArray,
-    check_jacobians,
-    normalised_equality_rows,
+    decide_each_sign,
     polish_point,
     verify_infeasibility,
     verify_point,
 )
 from rpmap.feasibility.lp import GOOD, NOT_GOOD, UNDECIDED
-from rpmap.signs import sign_matrix
 
 DEFAULT_QP_SOLVER = "piqp"
 
@@ -216,28 +214,13 @@ class QPEngine:
         bounds
             Drive bounds T_min, T_max (n,).
         """
-        J = check_jacobians(jacobians, bounds)
-        P, n, _ = J.shape
-        scale = float(np.max(bounds.T_max_eff))
-        lo, hi = bounds.T_min / scale, bounds.T_max_eff / scale
-        signs = sign_matrix(n)[: 2 ** (n - 1)].astype(np.float64)
-        A_all = normalised_equality_rows(J)
-        outcome = np.empty((P, signs.shape[0]), dtype=np.int8)
-        n_solves = n_retries = unconfirmed = 0
-        for p in range(P):
-            for k, s in enumerate(signs):
-                A = A_all[p] * s
-                result, claimed = solve_qp_feasibility(A, lo, hi, self.solver, self.settings)
-                n_solves += 1
-                unconfirmed += claimed
-                if result == UNDECIDED:
-                    n_retries += 1
-                    n_solves += 1
-                    result, claimed = solve_qp_feasibility(
-                        A, lo, hi, self.fallback, self.fallback_settings
-                    )
-                    unconfirmed += claimed
-                outcome[p, k] = result
+        attempts = [
+            lambda A, lo, hi: solve_qp_feasibility(A, lo, hi, self.solver, self.settings),
+            lambda A, lo, hi: solve_qp_feasibility(
+                A, lo, hi, self.fallback, self.fallback_settings
+            ),
+        ]
+        outcome, n_solves, n_retries, unconfirmed = decide_each_sign(jacobians, bounds, attempts)
         return FeasibilityResult.from_canonical(
             outcome == GOOD,
             outcome == UNDECIDED,
