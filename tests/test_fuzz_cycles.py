@@ -8,8 +8,6 @@ cycle is sampled coarser than shipped (time_step 0.05 s) to keep the file fast.
 
 from __future__ import annotations
 
-import copy
-
 import yaml
 from click.testing import CliRunner
 from hypothesis import HealthCheck, given, settings
@@ -17,6 +15,7 @@ from hypothesis import strategies as st
 
 from rpmap.cli import main
 from tests.conftest import ROOT
+from tests.yaml_mutations import mutate
 
 CONFIGS = ROOT / "configs"
 ROBOTS = ROOT / "robots"
@@ -51,60 +50,13 @@ NASTY_VALUES = [
 FACTORS = [-1, 0, 1e-12, 1e12, 10, -10, 1 + 1e-12, float("nan")]
 
 
-def paths(node, prefix=()):
-    """Every key path of a nested YAML document."""
-    yield prefix
-    if isinstance(node, dict):
-        for k, v in node.items():
-            yield from paths(v, prefix + (k,))
-    elif isinstance(node, list):
-        for i, v in enumerate(node):
-            yield from paths(v, prefix + (i,))
-
-
-def get_parent(doc, path):
-    node = doc
-    for key in path[:-1]:
-        node = node[key]
-    return node
-
-
 @st.composite
 def mutated_cycle(draw):
     case = draw(st.sampled_from(sorted(CASES)))
     robot, cycle, overrides = CASES[case]
     doc = yaml.safe_load(cycle.read_text())
     doc.update(overrides)
-    for _ in range(draw(st.integers(1, 3))):
-        all_paths = [p for p in paths(doc) if p]
-        if not all_paths:
-            break
-        path = draw(st.sampled_from(all_paths))
-        parent = get_parent(doc, path)
-        key = path[-1]
-        action = draw(
-            st.sampled_from(
-                ["drop", "retype", "perturb", "duplicate", "rename", "extend", "shorten"]
-            )
-        )
-        try:
-            value = parent[key]
-        except (KeyError, IndexError, TypeError):
-            continue
-        if action == "drop":
-            del parent[key]
-        elif action == "retype":
-            parent[key] = copy.deepcopy(draw(st.sampled_from(NASTY_VALUES)))
-        elif action == "perturb" and isinstance(value, int | float) and not isinstance(value, bool):
-            parent[key] = value * draw(st.sampled_from(FACTORS))
-        elif action == "duplicate" and isinstance(parent, list):
-            parent.append(copy.deepcopy(value))
-        elif action == "rename" and isinstance(parent, dict):
-            parent[str(key) + "_x"] = parent.pop(key)
-        elif action == "extend" and isinstance(value, list):
-            value.append(draw(st.sampled_from([0.1, "a", None, float("inf")])))
-        elif action == "shorten" and isinstance(value, list) and value:
-            value.pop()
+    mutate(draw, doc, NASTY_VALUES, FACTORS, [0.1, "a", None, float("inf")])
     flags = draw(st.sampled_from([["--no-dynamics"], [], ["--method", "B"], ["--sign", "+-+"]]))
     return case, robot, yaml.safe_dump(doc), flags
 

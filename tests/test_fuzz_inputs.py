@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import copy
-
 import yaml
 from click.testing import CliRunner
 from hypothesis import HealthCheck, given, settings
@@ -11,6 +9,7 @@ from hypothesis import strategies as st
 
 from rpmap.cli import main
 from tests.conftest import ROBOTS, SHIPPED
+from tests.yaml_mutations import mutate
 
 NASTY_VALUES = [
     None,
@@ -36,52 +35,11 @@ NASTY_VALUES = [
 ]
 
 
-def paths(node, prefix=()):
-    """Every key path of a nested YAML document."""
-    yield prefix
-    if isinstance(node, dict):
-        for k, v in node.items():
-            yield from paths(v, prefix + (k,))
-    elif isinstance(node, list):
-        for i, v in enumerate(node):
-            yield from paths(v, prefix + (i,))
-
-
-def get_parent(doc, path):
-    node = doc
-    for key in path[:-1]:
-        node = node[key]
-    return node
-
-
 @st.composite
 def mutated_robot(draw):
     name = draw(st.sampled_from(SHIPPED))
     doc = yaml.safe_load((ROBOTS / f"{name}.yaml").read_text())
-    for _ in range(draw(st.integers(1, 3))):
-        all_paths = [p for p in paths(doc) if p]
-        path = draw(st.sampled_from(all_paths))
-        parent = get_parent(doc, path)
-        key = path[-1]
-        action = draw(
-            st.sampled_from(["drop", "retype", "perturb", "duplicate", "rename", "extend"])
-        )
-        try:
-            value = parent[key]
-        except (KeyError, IndexError, TypeError):
-            continue
-        if action == "drop":
-            del parent[key]
-        elif action == "retype":
-            parent[key] = draw(st.sampled_from(NASTY_VALUES))
-        elif action == "perturb" and isinstance(value, int | float) and not isinstance(value, bool):
-            parent[key] = value * draw(st.sampled_from([-1, 0, 1e-12, 1e12, 10, -10]))
-        elif action == "duplicate" and isinstance(parent, list):
-            parent.append(copy.deepcopy(value))
-        elif action == "rename" and isinstance(parent, dict):
-            parent[str(key) + "_x"] = parent.pop(key)
-        elif action == "extend" and isinstance(value, list):
-            value.append(draw(st.sampled_from([0.1, "a", None])))
+    mutate(draw, doc, NASTY_VALUES, [-1, 0, 1e-12, 1e12, 10, -10], [0.1, "a", None])
     return yaml.safe_dump(doc)
 
 
