@@ -77,3 +77,20 @@ def test_sixteen_drives(m, rng):
     J = rng.normal(size=(2, 16, m))
     lo = np.full(16, 1e-6)
     check_against_lp(J, lo, lo * 1e6, signs=rng.choice(2**15, size=40, replace=False))
+
+
+@pytest.mark.parametrize(("n", "m"), [(16, 6), (12, 4), (9, 3)])
+def test_number_of_good_sign_vectors_is_the_number_of_chambers(n, m, rng):
+    """Generic J⁺: the good sign vectors are the chambers of n central hyperplanes in general
+    position in R^r, r = n − m, whose number is 2·Σ_{i<r} C(n−1, i) (Zaslavsky) — an oracle that
+    shares nothing with the facet method. The force ratio bound 1e6 does not bite on generic poses."""
+    from math import comb
+
+    from rpmap.feasibility import DriveBounds, get_engine
+
+    r = n - m
+    J = rng.normal(size=(3, n, m))
+    lo = np.full(n, 1e-6)
+    result = get_engine("nullspace").test(J, DriveBounds(lo, np.full(n, np.inf)))
+    expected = 2 * sum(comb(n - 1, i) for i in range(r))
+    assert result.good.sum(axis=1).tolist() == [expected] * 3
