@@ -58,6 +58,13 @@ def sign_matrix(n: int) -> npt.NDArray[np.int8]:
     return (1 - 2 * bits).astype(np.int8)
 
 
+def sign_vector(k: int, n: int) -> npt.NDArray[np.int8]:
+    """The sign vector (n,) int8 of index ``k``: row k of :func:`sign_matrix` without building it."""
+    n = _check_n(n)
+    bits = (int(k) >> np.arange(n - 1, -1, -1, dtype=np.int64)) & 1
+    return (1 - 2 * bits).astype(np.int8)
+
+
 def sign_string(k: int, n: int) -> str:
     """The '+'/'-' string of sign index ``k`` for ``n`` drives: ``sign_string(5, 4) == '+-+-'``."""
     n = _check_n(n)

@@ -24,12 +24,10 @@ from rpmap.forces.search import (
     feasibility_mask,
     find_sign_vectors,
     plan_sign_switches,
-    sign_index,
-    sign_matrix,
-    sign_text,
-    sign_vector,
     violations,
 )
+from rpmap.signs import sign_index, sign_matrix, sign_vector
+from rpmap.signs import sign_string as sign_text
 
 SHAPES = [(3, 2), (4, 2), (4, 3), (5, 3), (5, 2)]
 

@@ -14,9 +14,10 @@ from scipy.optimize import linprog
 from rpmap.cli import main
 from rpmap.errors import PoseError, ResultFileError
 from rpmap.forces.cycle import load_cycle, parse_cycle, sample_cycle
-from rpmap.forces.search import sign_matrix, sign_text
 from rpmap.forces.trajectory import compute_trajectory
 from rpmap.robot import load_robot
+from rpmap.signs import sign_matrix
+from rpmap.signs import sign_string as sign_text
 from rpmap.storage_trajectory import read_trajectory_file
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -420,8 +421,18 @@ def test_nearest_grid_pose_and_off_grid_points():
 
 def test_csv_output_equals_the_hdf5_file(tmp_path):
     out, csv_path = tmp_path / "c.h5", tmp_path / "c.csv"
-    args = ["trajectory", str(ROBOTS / "planar_3rr.yaml"), str(CONFIGS / "circle_3rr.yaml"),
-            "--t-min", "0.02", "-q", "-o", str(out), "--csv", str(csv_path)]
+    args = [
+        "trajectory",
+        str(ROBOTS / "planar_3rr.yaml"),
+        str(CONFIGS / "circle_3rr.yaml"),
+        "--t-min",
+        "0.02",
+        "-q",
+        "-o",
+        str(out),
+        "--csv",
+        str(csv_path),
+    ]
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 0, result.output
     rows = np.genfromtxt(csv_path, delimiter=",", names=True, dtype=None, encoding="utf-8")

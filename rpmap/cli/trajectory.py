@@ -128,10 +128,10 @@ def trajectory(
 
     from rpmap.errors import PoseError
     from rpmap.forces.cycle import load_cycle
-    from rpmap.forces.search import sign_text as to_sign_text
     from rpmap.forces.trajectory import compute_trajectory
     from rpmap.robot import load_robot
     from rpmap.signs import parse_sign
+    from rpmap.signs import sign_string as to_sign_text
     from rpmap.storage_trajectory import write_trajectory_file
 
     robot = load_robot(robot_file)
@@ -364,7 +364,7 @@ def _use_map(robot, robot_file: str, cycle, areas_file: str, sign: int | None):
         nearest_grid_indices,
         on_grid_mask,
     )
-    from rpmap.forces.search import sign_text as to_sign_text
+    from rpmap.signs import sign_string as to_sign_text
     from rpmap.storage import read_map
 
     mf = read_map(areas_file)

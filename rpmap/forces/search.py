@@ -61,6 +61,7 @@ from rpmap.forces.distribution import (
     lp_feasible,
     minimum_norm_forces,
 )
+from rpmap.signs import sign_matrix, sign_string, sign_vector
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -73,31 +74,6 @@ SQUARE_COND_MAX = 1e12
 MAX_DRIVES = 20
 #: Objectives for choosing among the feasible sign vectors.
 OBJECTIVES = ("peak", "energy")
-
-
-def sign_matrix(n: int) -> npt.NDArray[np.int8]:
-    """All 2ⁿ sign vectors, row k = sign vector of index k (contract bit rule), shape (2ⁿ, n)."""
-    k = np.arange(2**n)[:, None]
-    bits = (k >> (n - 1 - np.arange(n))[None, :]) & 1
-    return (1 - 2 * bits).astype(np.int8)
-
-
-def sign_vector(k: int, n: int) -> npt.NDArray[np.int8]:
-    """Sign vector (n,) of index k."""
-    bits = (k >> (n - 1 - np.arange(n))) & 1
-    return (1 - 2 * bits).astype(np.int8)
-
-
-def sign_index(s: npt.ArrayLike) -> int:
-    """Index k of a sign vector s (n,) of ±1."""
-    s = np.asarray(s)
-    n = s.shape[0]
-    return int(np.sum((s < 0).astype(np.int64) << (n - 1 - np.arange(n))))
-
-
-def sign_text(k: int, n: int) -> str:
-    """'+-+-' style string of index k."""
-    return "".join("+" if v > 0 else "-" for v in sign_vector(k, n))
 
 
 def _check_n(n: int) -> None:
@@ -376,7 +352,7 @@ class SignSearchResult:
 
     def sign_strings(self) -> list[str]:
         """Feasible sign vectors as '+-' strings."""
-        return [sign_text(int(k), self.n) for k in self.feasible]
+        return [sign_string(int(k), self.n) for k in self.feasible]
 
 
 #: Points per block of the coarse-to-fine candidate filter (doubling from the first block): the

@@ -28,8 +28,8 @@ from rpmap.forces.search import (
     feasibility_mask,
     find_sign_vectors,
     plan_sign_switches,
-    sign_vector,
 )
+from rpmap.signs import sign_vector
 
 FloatArray = npt.NDArray[np.float64]
 
