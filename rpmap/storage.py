@@ -55,7 +55,8 @@ MAX_LABEL_CHUNK_BYTES = 64 * 2**20
 VOLATILE_ATTRS = frozenset({"started", "finished", "command"})
 
 
-def _now() -> str:
+def utc_now() -> str:
+    """The current time as stored in every result file (ISO 8601, UTC, seconds)."""
     return _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
 
 
@@ -179,11 +180,11 @@ def _write_grid(f, axes: Sequence[MapAxis]) -> None:
 
 def _read_grid(f, where: str) -> tuple[MapAxis, ...]:
     try:
-        names = [_text(x) for x in f.attrs["axes"]]
+        names = [attr_text(x) for x in f.attrs["axes"]]
         axes = []
         for name in names:
             d = f["grid"][name]
-            unit = _text(d.attrs["unit"])
+            unit = attr_text(d.attrs["unit"])
             values = np.asarray(d[()], dtype=float)
             angular = unit == "deg"
             axis = MapAxis(
@@ -198,7 +199,8 @@ def _read_grid(f, where: str) -> tuple[MapAxis, ...]:
     return tuple(axes)
 
 
-def _text(value: Any) -> str:
+def attr_text(value: Any) -> str:
+    """An HDF5 string attribute or element as str (h5py gives bytes or str)."""
     if isinstance(value, bytes):
         return value.decode("utf-8")
     return str(value)
@@ -488,7 +490,7 @@ class MapWriter:
             d.attrs["unit"] = "1"
             summ.attrs["n_tested"] = n_tested
             _label_units(out)
-            out.attrs["finished"] = _now()
+            out.attrs["finished"] = utc_now()
             out.attrs["complete"] = True
         self.close()
         os.replace(tmp, self.out_path)
@@ -573,7 +575,7 @@ def create_map(out_path: str | os.PathLike, header: MapHeader) -> MapWriter:
         raise ResultFileError(f"{work}: cannot create ({e})") from e
     for key, value in _root_attrs(header).items():
         f.attrs[key] = value
-    f.attrs["started"] = _now()
+    f.attrs["started"] = utc_now()
     f.attrs["finished"] = ""
     f.attrs["complete"] = False
     _write_grid(f, header.axes)
@@ -599,12 +601,12 @@ def _header_from_attrs(f, where: str) -> MapHeader:
     a = f.attrs
     try:
         return MapHeader(
-            robot_name=_text(a["robot_name"]),
-            robot_path=_text(a["robot_path"]),
-            robot_yaml=_text(a["robot_yaml"]),
-            engine=_text(a["engine"]),
-            solver=_text(a["solver"]),
-            tolerances=json.loads(_text(a["tolerances"])),
+            robot_name=attr_text(a["robot_name"]),
+            robot_path=attr_text(a["robot_path"]),
+            robot_yaml=attr_text(a["robot_yaml"]),
+            engine=attr_text(a["engine"]),
+            solver=attr_text(a["solver"]),
+            tolerances=json.loads(attr_text(a["tolerances"])),
             T_min=np.asarray(a["T_min"], dtype=float),
             T_max=np.asarray(a["T_max"], dtype=float),
             max_force_ratio=float(a["max_force_ratio"]),
@@ -613,9 +615,9 @@ def _header_from_attrs(f, where: str) -> MapHeader:
             m=int(a["m"]),
             chunk_size=int(a["chunk_size"]),
             axes=_read_grid(f, where),
-            command=_text(a["command"]),
-            rpmap_version=_text(a["rpmap_version"]),
-            capacity=json.loads(_text(a["capacity"])) if _text(a.get("capacity", "")) else None,
+            command=attr_text(a["command"]),
+            rpmap_version=attr_text(a["rpmap_version"]),
+            capacity=json.loads(attr_text(a["capacity"])) if attr_text(a.get("capacity", "")) else None,
         )
     except (KeyError, ValueError, TypeError) as e:
         raise ResultFileError(f"{where}: damaged or foreign map file ({e})") from e
@@ -693,7 +695,7 @@ def resume_map(out_path: str | os.PathLike, header: MapHeader) -> MapWriter:
             f"{work}: damaged work file ({e}); delete it and run without --resume"
         ) from e
     try:
-        if _text(f.attrs.get("format", "")) != FORMAT or int(f.attrs.get("format_version", -1)) != (
+        if attr_text(f.attrs.get("format", "")) != FORMAT or int(f.attrs.get("format_version", -1)) != (
             FORMAT_VERSION
         ):
             raise ResultFileError(f"{work}: not an rpmap-areas work file")
@@ -831,7 +833,7 @@ def read_map(path: str | os.PathLike) -> MapFile:
         raise ResultFileError(f"{path}: not a readable HDF5 file (truncated?): {e}") from e
     try:
         with f:
-            fmt = _text(f.attrs.get("format", ""))
+            fmt = attr_text(f.attrs.get("format", ""))
             if fmt != FORMAT:
                 raise ResultFileError(f"{path}: not an rpmap areas map (format {fmt!r})")
             version = int(f.attrs.get("format_version", -1))
@@ -863,7 +865,7 @@ def read_map(path: str | os.PathLike) -> MapFile:
             ):
                 if arr.shape != want:
                     raise ResultFileError(f"{path}: {name} has shape {arr.shape}, expected {want}")
-            strings = tuple(_text(s) for s in f["signs/strings"][()])
+            strings = tuple(attr_text(s) for s in f["signs/strings"][()])
             summ = f["summary"]
             attrs = {k: _plain(v) for k, v in f.attrs.items()}
             mf = MapFile(
@@ -886,7 +888,7 @@ def read_map(path: str | os.PathLike) -> MapFile:
                 largest_share=np.asarray(summ["largest_share"][()], dtype=float),
                 n_tested=int(summ.attrs["n_tested"]),
                 attrs=attrs,
-                robot_yaml=_text(f.attrs["robot_yaml"]),
+                robot_yaml=attr_text(f.attrs["robot_yaml"]),
                 good_bits=good_bits,
                 undecided_bits=undecided_bits,
                 area_signs=np.asarray(f["areas/sign_index"][()], dtype=np.int64),
@@ -905,7 +907,7 @@ def _plain(value: Any) -> Any:
         return value.decode("utf-8")
     if isinstance(value, np.ndarray):
         if value.dtype.kind in ("O", "S"):
-            return tuple(_text(v) for v in value)
+            return tuple(attr_text(v) for v in value)
         return value.copy()
     if isinstance(value, np.generic):
         return value.item()

@@ -25,7 +25,6 @@ A file is written as ``OUT.partial`` and renamed when complete.
 
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import math
 import os
@@ -39,6 +38,7 @@ import numpy as np
 from rpmap import __version__
 from rpmap.errors import ResultFileError
 from rpmap.grid import MapAxis
+from rpmap.storage import attr_text, utc_now
 
 FORMAT = "rpmap-capacity"
 FORMAT_VERSION = 1
@@ -47,19 +47,11 @@ AREAS_FORMAT = "rpmap-areas"
 MARGIN_CHUNK_ENTRIES = 1 << 18
 
 
-def _now() -> str:
-    return _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
-
-
-def _text(value: Any) -> str:
-    return value.decode("utf-8") if isinstance(value, bytes) else str(value)
-
-
 def _plain(value: Any) -> Any:
     if isinstance(value, bytes):
         return value.decode()
     if isinstance(value, np.ndarray) and value.dtype.kind in "OS":
-        return [_text(v) for v in value]
+        return [attr_text(v) for v in value]
     return value
 
 
@@ -135,7 +127,7 @@ class CapacityWriter:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = FORMAT_VERSION
         f.attrs["rpmap_version"] = __version__
-        f.attrs["created"] = _now()
+        f.attrs["created"] = utc_now()
         f.attrs["complete"] = False
         for key, value in root_attrs.items():
             if value is None:
@@ -177,7 +169,7 @@ class CapacityWriter:
         f.create_dataset("poses/singular", data=self._singular.reshape(self.shape))
         c = f.create_dataset("poses/conditioning", data=self._conditioning.reshape(self.shape))
         c.attrs["unit"] = "1"
-        f.attrs["finished"] = _now()
+        f.attrs["finished"] = utc_now()
         f.attrs["complete"] = True
         f.close()
         os.replace(self.partial, self.path)
@@ -271,7 +263,7 @@ def read_capacity(path: str | os.PathLike) -> CapacityFile:
     except OSError as e:
         raise ResultFileError(f"{path}: not a readable HDF5 file (truncated?): {e}") from e
     with f:
-        fmt = _text(f.attrs.get("format", ""))
+        fmt = attr_text(f.attrs.get("format", ""))
         if fmt not in (FORMAT, AREAS_FORMAT):
             raise ResultFileError(f"{path}: not an rpmap capacity or areas file (format {fmt!r})")
         if int(f.attrs.get("format_version", -1)) != FORMAT_VERSION:
@@ -287,16 +279,16 @@ def read_capacity(path: str | os.PathLike) -> CapacityFile:
                 "rpmap capacity"
             )
         try:
-            names = [_text(x) for x in f.attrs["axes"]]
+            names = [attr_text(x) for x in f.attrs["axes"]]
             axes, wraps = [], []
             for name in names:
                 d = f["grid"][name]
-                axes.append((name, np.asarray(d[()], dtype=float), _text(d.attrs["unit"])))
+                axes.append((name, np.asarray(d[()], dtype=float), attr_text(d.attrs["unit"])))
                 wraps.append(bool(d.attrs.get("wraps", False)))
             shape = tuple(v.size for _, v, _ in axes)
             P = math.prod(shape)
             n, m = int(f.attrs["n"]), int(f.attrs["m"])
-            strings = tuple(_text(s) for s in f["signs/strings"][()])
+            strings = tuple(attr_text(s) for s in f["signs/strings"][()])
             reachable = np.asarray(f["poses/reachable"][()], dtype=bool).reshape(shape)
             singular = np.asarray(f["poses/singular"][()], dtype=bool).reshape(shape)
             g = f["capacity"]

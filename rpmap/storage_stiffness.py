@@ -21,7 +21,6 @@ only h5py users are these two modules. Layout (P poses, n drives, m coordinates,
 
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import os
 from dataclasses import dataclass
@@ -31,13 +30,10 @@ import numpy as np
 
 from rpmap import __version__
 from rpmap.errors import ResultFileError
+from rpmap.storage import attr_text, utc_now
 
 FORMAT = "rpmap-stiffness"
 FORMAT_VERSION = 1
-
-
-def _now() -> str:
-    return _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
 
 
 def write_stiffness_file(
@@ -69,7 +65,7 @@ def write_stiffness_file(
             f.attrs["format"] = FORMAT
             f.attrs["format_version"] = FORMAT_VERSION
             f.attrs["rpmap_version"] = __version__
-            f.attrs["created"] = _now()
+            f.attrs["created"] = utc_now()
             for key, value in attrs.items():
                 if value is None:
                     continue
@@ -118,7 +114,7 @@ def _plain(value: Any) -> Any:
     if isinstance(value, bytes):
         return value.decode()
     if isinstance(value, np.ndarray) and value.dtype.kind in "OS":
-        return [v.decode() if isinstance(v, bytes) else str(v) for v in value]
+        return [attr_text(v) for v in value]
     return value
 
 

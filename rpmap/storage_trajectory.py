@@ -29,7 +29,6 @@ finished, complete (False until the file is closed; written as OUTPUT.partial an
 
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import os
 from dataclasses import dataclass, field
@@ -40,6 +39,7 @@ import numpy as np
 
 from rpmap import __version__
 from rpmap.errors import ResultFileError
+from rpmap.storage import attr_text, utc_now
 
 FORMAT = "rpmap-trajectory"
 FORMAT_VERSION = 1
@@ -57,14 +57,6 @@ ARRAYS = (
     "rho",
     "conditioning",
 )
-
-
-def _now() -> str:
-    return _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
-
-
-def _text(value: Any) -> str:
-    return value.decode("utf-8") if isinstance(value, bytes) else str(value)
 
 
 def write_trajectory_file(
@@ -109,7 +101,7 @@ def write_trajectory_file(
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = FORMAT_VERSION
         f.attrs["rpmap_version"] = __version__
-        f.attrs["started"] = _now()
+        f.attrs["started"] = utc_now()
         f.attrs["complete"] = False
         for key, value in attrs.items():
             f.attrs[key] = json.dumps(value) if isinstance(value, list | dict | tuple) else value
@@ -132,7 +124,7 @@ def write_trajectory_file(
             for key, value in areas.items():
                 d = a.create_dataset(key, data=value)
                 d.attrs["unit"] = units.get(f"areas/{key}", "1")
-        f.attrs["finished"] = _now()
+        f.attrs["finished"] = utc_now()
         f.attrs["complete"] = True
     os.replace(partial, out)
 
@@ -177,27 +169,27 @@ def read_trajectory_file(path: str | os.PathLike) -> TrajectoryFile:
 
 
 def _read_open_file(f, p: str) -> TrajectoryFile:
-    fmt = _text(f.attrs.get("format", ""))
+    fmt = attr_text(f.attrs.get("format", ""))
     if fmt != FORMAT:
         raise ResultFileError(f"{p}: not an rpmap trajectory file (format {fmt or 'missing'!r})")
     if int(f.attrs.get("format_version", -1)) != FORMAT_VERSION:
         raise ResultFileError(f"{p}: unsupported format_version {f.attrs.get('format_version')}")
     if not bool(f.attrs.get("complete", False)):
         raise ResultFileError(f"{p} was not completed (interrupted run?); rerun the command")
-    attrs = {k: (_text(v) if isinstance(v, bytes | str) else v) for k, v in f.attrs.items()}
+    attrs = {k: (attr_text(v) if isinstance(v, bytes | str) else v) for k, v in f.attrs.items()}
     arrays = {name: f[name][()] for name in ARRAYS}
-    units = {name: _text(f[name].attrs["unit"]) for name in ARRAYS}
-    feasible = tuple(_text(s) for s in f["signs/feasible"][()])
+    units = {name: attr_text(f[name].attrs["unit"]) for name in ARRAYS}
+    feasible = tuple(attr_text(s) for s in f["signs/feasible"][()])
     perturbation = {}
     if "perturbation" in f:
         for key in f["perturbation"]:
             perturbation[key] = f["perturbation"][key][()]
-            units[f"perturbation/{key}"] = _text(f["perturbation"][key].attrs["unit"])
+            units[f"perturbation/{key}"] = attr_text(f["perturbation"][key].attrs["unit"])
     areas = {}
     if "areas" in f:
         for key in f["areas"]:
             areas[key] = f["areas"][key][()]
-            units[f"areas/{key}"] = _text(f["areas"][key].attrs["unit"])
+            units[f"areas/{key}"] = attr_text(f["areas"][key].attrs["unit"])
     return TrajectoryFile(
         arrays=arrays,
         units=units,
