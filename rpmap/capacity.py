@@ -60,6 +60,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rpmap.errors import PoseError, RpmapError
+from rpmap.feasibility.facets import generalised_cross
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -197,37 +198,6 @@ def _check_load(
     if box.shape != (m,) or not (np.all(np.isfinite(box)) and np.all(box >= 0)):
         raise PoseError(f"load box half-widths must be {m} finite values >= 0, got {box.tolist()}")
     return F, ball, box
-
-
-def generalised_cross(M: FloatArray) -> FloatArray:
-    """Generalised cross product of the k columns of each (k+1) x k matrix.
-
-    Parameters
-    ----------
-    M
-        Shape (..., k+1, k).
-
-    Returns
-    -------
-    numpy.ndarray
-        Shape (..., k+1): ``c_j = (-1)^j det(M without row j)``, orthogonal to every column of M,
-        of norm the k-volume of the columns (0 exactly when they are dependent); ones for k = 0.
-    """
-    M = np.asarray(M, dtype=float)
-    k = M.shape[-1]
-    if M.shape[-2] != k + 1:
-        raise PoseError(f"generalised cross product needs (k+1, k) matrices, got {M.shape[-2:]}")
-    if k == 0:
-        return np.ones(M.shape[:-1])
-    if k == 1:
-        return np.stack([M[..., 1, 0], -M[..., 0, 0]], axis=-1)
-    if k == 2:
-        return np.cross(M[..., 0], M[..., 1])
-    out = np.empty(M.shape[:-1])
-    for j in range(k + 1):
-        rows = [i for i in range(k + 1) if i != j]
-        out[..., j] = (-1) ** j * np.linalg.det(M[..., rows, :])
-    return out
 
 
 def facet_normals(

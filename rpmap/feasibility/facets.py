@@ -27,6 +27,8 @@ from itertools import combinations
 import numpy as np
 import numpy.typing as npt
 
+from rpmap.errors import PoseError
+
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
@@ -41,14 +43,40 @@ SUBSET_BLOCK = 64
 MAX_FREE = 22
 
 
+def generalised_cross(M: FloatArray) -> FloatArray:
+    """Generalised cross product of the k columns of each (k+1) x k matrix.
+
+    Parameters
+    ----------
+    M
+        Shape (..., k+1, k).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (..., k+1): ``c_j = (-1)^j det(M without row j)``, orthogonal to every column of M,
+        of norm the k-volume of the columns (0 exactly when they are dependent); ones for k = 0.
+    """
+    M = np.asarray(M, dtype=float)
+    k = M.shape[-1]
+    if M.shape[-2] != k + 1:
+        raise PoseError(f"generalised cross product needs (k+1, k) matrices, got {M.shape[-2:]}")
+    if k == 0:
+        return np.ones(M.shape[:-1])
+    if k == 1:
+        return np.stack([M[..., 1, 0], -M[..., 0, 0]], axis=-1)
+    if k == 2:
+        return np.cross(M[..., 0], M[..., 1])
+    out = np.empty(M.shape[:-1])
+    for j in range(k + 1):
+        rows = [i for i in range(k + 1) if i != j]
+        out[..., j] = (-1) ** j * np.linalg.det(M[..., rows, :])
+    return out
+
+
 def _normals(rows: FloatArray) -> tuple[FloatArray, BoolArray]:
     """Unit normals to (m−1) rows in R^m: (…, m−1, m) → (…, m), valid (…,)."""
-    m = rows.shape[-1]
-    if m == 1:
-        shape = rows.shape[:-2]
-        return np.ones(shape + (1,)), np.ones(shape, dtype=bool)
-    minors = [np.linalg.det(np.delete(rows, j, axis=-1)) for j in range(m)]
-    c = np.stack([(-1) ** j * d for j, d in enumerate(minors)], axis=-1)
+    c = generalised_cross(np.swapaxes(rows, -1, -2))
     norm = np.linalg.norm(c, axis=-1)
     scale = np.prod(np.linalg.norm(rows, axis=-1), axis=-1)
     valid = norm > SUBSET_RTOL * np.maximum(scale, np.finfo(float).tiny)
