@@ -61,7 +61,7 @@ from rpmap.forces.distribution import (
     lp_feasible,
     minimum_norm_forces,
 )
-from rpmap.signs import sign_matrix, sign_string, sign_vector
+from rpmap.signs import sign_index, sign_matrix, sign_string, sign_vector
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -206,13 +206,12 @@ def candidate_set_b(
     ok = np.all(np.isfinite(T), axis=1)
     if not np.any(ok):
         return np.zeros(0, dtype=np.int64)
-    weights = 1 << (n - 1 - np.arange(n))
-    k = np.sum(np.where(T[ok] < 0, weights[None, :], 0), axis=1)
+    k = sign_index(T[ok])
     values, counts = np.unique(k, return_counts=True)
     order = np.lexsort((values, -counts))
     chosen = set(int(v) for v in values[order[:n_most_frequent]])
     if neighbours:
-        chosen |= {c ^ int(w) for c in chosen for w in weights}
+        chosen |= {c ^ (1 << i) for c in chosen for i in range(n)}
     return np.array(sorted(chosen), dtype=np.int64)
 
 
