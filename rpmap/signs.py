@@ -58,6 +58,11 @@ def sign_matrix(n: int) -> npt.NDArray[np.int8]:
     return (1 - 2 * bits).astype(np.int8)
 
 
+def drive_bits(n: int) -> npt.NDArray[np.int64]:
+    """Shape (n,) int64: the bit of drive i in a sign index, 2**(n−1−i) ('-' sets it)."""
+    return np.int64(1) << np.arange(n - 1, -1, -1, dtype=np.int64)
+
+
 def sign_vector(k: int, n: int) -> npt.NDArray[np.int8]:
     """The sign vector (n,) int8 of index ``k``: row k of :func:`sign_matrix` without building it."""
     n = _check_n(n)
@@ -88,8 +93,7 @@ def sign_index(signs: npt.ArrayLike) -> npt.NDArray[np.int64]:
     """
     s = np.asarray(signs)
     n = s.shape[-1]
-    weights = np.int64(1) << np.arange(n - 1, -1, -1, dtype=np.int64)
-    return (s < 0).astype(np.int64) @ weights
+    return (s < 0).astype(np.int64) @ drive_bits(n)
 
 
 def parse_sign(text: str, n: int) -> int:

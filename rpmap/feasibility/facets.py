@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rpmap.errors import PoseError
+from rpmap.signs import drive_bits
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -106,7 +107,7 @@ def bad_sign_vectors(J: FloatArray, lo: FloatArray, hi: FloatArray) -> BoolArray
     lo_r = lo * (1.0 - BOX_RTOL)
     hi_r = hi * (1.0 + BOX_RTOL)
     mid2 = lo_r + hi_r  # 2 · mid
-    bit = (1 << (n - 1 - np.arange(n))).astype(np.int64)
+    bit = drive_bits(n)
     bad = np.zeros((P, S), dtype=bool)
     subsets = list(combinations(range(n), m - 1))
     for start in range(0, len(subsets), SUBSET_BLOCK):

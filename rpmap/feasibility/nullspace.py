@@ -94,6 +94,7 @@ from rpmap.feasibility.base import (
     normalised_equality_rows,
 )
 from rpmap.feasibility.facets import facet_work, good_half_facets
+from rpmap.signs import drive_bits
 
 #: Rank of J⁺ at a pose: number of singular values > RANK_RTOL * the largest one.
 RANK_RTOL = 1e-10
@@ -203,7 +204,7 @@ def _orthonormalise(N: FloatArray) -> FloatArray:
 def _sign_codes(negative: BoolArray) -> np.ndarray:
     """Canonical half-table index of sign vectors given as ``negative`` (..., n) bool."""
     negative = negative ^ negative[..., :1]  # canonical: drive 0 '+'
-    return negative.astype(np.int64) @ _weights(negative.shape[-1])
+    return negative.astype(np.int64) @ drive_bits(negative.shape[-1])
 
 
 def good_half_r1(N: FloatArray, lo: FloatArray, hi: FloatArray) -> BoolArray:
@@ -223,9 +224,7 @@ def good_half_r1(N: FloatArray, lo: FloatArray, hi: FloatArray) -> BoolArray:
     return half
 
 
-def good_half_r2(
-    N: FloatArray, lo: FloatArray, hi: FloatArray
-) -> tuple[BoolArray, BoolArray]:
+def good_half_r2(N: FloatArray, lo: FloatArray, hi: FloatArray) -> tuple[BoolArray, BoolArray]:
     """Chamber method for r = 2 (see the module docstring).
 
     Parameters
@@ -291,8 +290,8 @@ def good_half_r2(
         widest = np.argmax(width, axis=1)
         theta = np.take_along_axis(middle, widest[:, None], axis=1)
         v_widest = N[:, :, 0] * np.cos(theta) + N[:, :, 1] * np.sin(theta)  # (P, n)
-        code_widest = (v_widest < 0).astype(np.int64) @ _weights(n)
-        flips = _weights(n)[order]  # crossing start[k] flips row order[k]
+        code_widest = (v_widest < 0).astype(np.int64) @ drive_bits(n)
+        flips = drive_bits(n)[order]  # crossing start[k] flips row order[k]
         flips[:, 0] = 0
         before = np.bitwise_xor.accumulate(flips, axis=1)  # code(arc k) = code(arc 0) ^ before[k]
         base = code_widest ^ np.take_along_axis(before, widest[:, None], axis=1)[:, 0]
@@ -304,11 +303,6 @@ def good_half_r2(
         rows = keep[p_full]
         half[p_full[rows], codes_full[rows]] = True
     return half, undecided
-
-
-def _weights(n: int) -> np.ndarray:
-    """Shape (n,) int64: the bit of drive i in a sign index, 2**(n-1-i)."""
-    return np.int64(1) << np.arange(n - 1, -1, -1, dtype=np.int64)
 
 
 def _candidate_layout(

@@ -61,7 +61,7 @@ from rpmap.forces.distribution import (
     lp_feasible,
     minimum_norm_forces,
 )
-from rpmap.signs import sign_index, sign_matrix, sign_string, sign_vector
+from rpmap.signs import drive_bits, sign_index, sign_matrix, sign_string, sign_vector
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -103,7 +103,7 @@ def candidate_mask_a(jacobians: npt.ArrayLike, F_X: npt.ArrayLike) -> npt.NDArra
     S = 2**n
     mask = np.zeros((P, S), dtype=bool)
     any_basis = np.zeros(P, dtype=bool)
-    weights = 1 << (n - 1 - np.arange(n))  # bit of drive i
+    weights = drive_bits(n)
     for C in itertools.combinations(range(n), m):
         C = np.array(C)
         Z = np.setdiff1d(np.arange(n), C)
