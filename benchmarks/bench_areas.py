@@ -160,13 +160,29 @@ def section_engines(quick: bool) -> str:
         _, J = sample_poses(robot, n_null)
         half = 2 ** (robot.n - 1)
         fast = NullspaceEngine()
-        t_fast = best_of(lambda fast=fast, J=J, bounds=bounds: fast.test(J, bounds), 3)
         truth = fast.test(J, bounds).good
+        # as the maps call it: the compiled kernel, bit-packed table (s and -s)
+        fast.test_packed(J[:2], bounds)  # compile or load numba's cache outside the timing
+        t_fast = best_of(lambda fast=fast, J=J, bounds=bounds: fast.test_packed(J, bounds), 3)
+        packed = fast.test_packed(J, bounds)
+        same_packed = np.array_equal(
+            np.unpackbits(packed, axis=-1, bitorder="little")[:, : 2 * half].astype(bool), truth
+        )
         per_pose_fast = t_fast / len(J)
         lines.append(
-            f"| {robot.name} | {robot.n} | {robot.m} | nullspace | (fast) | {len(J)} | "
+            f"| {robot.name} | {robot.n} | {robot.m} | nullspace | (fast, compiled) | {len(J)} | "
             f"{len(J) * half} | {1e6 * per_pose_fast / half:.4f} | {1e6 * per_pose_fast:.2f} "
-            f"| — | 0 | — |"
+            f"| {'yes' if same_packed else 'NO'} | 0 | — |"
+        )
+        numpy_fast = NullspaceEngine(compiled=False)
+        t_np = best_of(
+            lambda e=numpy_fast, J=J, bounds=bounds: e.test_packed(J, bounds), 3
+        )
+        lines.append(
+            f"| {robot.name} | {robot.n} | {robot.m} | nullspace | (fast, numpy) | {len(J)} | "
+            f"{len(J) * half} | {1e6 * t_np / len(J) / half:.4f} | {1e6 * t_np / len(J):.2f} "
+            f"| {'yes' if np.array_equal(numpy_fast.test_packed(J, bounds), packed) else 'NO'} "
+            "| 0 | — |"
         )
         ref = NullspaceEngine(method="vertices")
         Jr = J[: max(1, len(J) // 10)]
@@ -221,15 +237,21 @@ def section_engines(quick: bool) -> str:
     for name, ratio in speedups:
         met = "met" if ratio >= TARGET_SPEEDUP else "not met"
         out.append(f"| {name} | {ratio:,.0f}× | {met} |")
-    piqp = [v for (name, kind, s), v in medians.items() if kind == "qp" and s == "piqp"]
-    if piqp:
-        worst = max(piqp)
-        out.append("")
-        out.append(
-            f"Default qp solver (piqp), one process: median per test ≤ {1e6 * worst:.0f} µs over "
-            f"the robots; target ≤ {1e6 * TARGET_QP_MEDIAN_S:.0f} µs: "
-            f"{'met' if worst <= TARGET_QP_MEDIAN_S else 'not met'}."
-        )
+    for label, engine_kind, solver_name in [
+        ("Default qp solver (piqp)", "qp", "piqp"),
+        ("lp engine (HiGHS)", "lp", "highs"),
+    ]:
+        found = [
+            v for (_, kind, s), v in medians.items() if (kind, s) == (engine_kind, solver_name)
+        ]
+        if found:
+            worst = max(found)
+            out.append("")
+            out.append(
+                f"{label}, one process, one call per pose: median per test ≤ {1e6 * worst:.0f} µs "
+                f"over the robots; target ≤ {1e6 * TARGET_QP_MEDIAN_S:.0f} µs: "
+                f"{'met' if worst <= TARGET_QP_MEDIAN_S else 'not met'}."
+            )
     return "\n".join(out)
 
 
@@ -237,12 +259,16 @@ def section_engines(quick: bool) -> str:
 
 
 def section_kinematics(quick: bool) -> str:
-    """Vectorised J⁺ (and Hessians) per robot, in blocks of 4096 poses like the map tasks."""
+    """J⁺ per robot: the compiled kernel the maps use, and the numpy reference (vectorised, in
+    blocks of 4096 poses and in one call, and with Hessians)."""
     count = 8192 if quick else 65536
+    from rpmap.kinematics.compiled import CompiledRobot, compiled_kinematics
+
     lines = [
-        "| robot | n | m | poses | J⁺ µs/pose (blocks of 4096) | J⁺ µs/pose (one call) | "
-        "J⁺ + Hessians µs/pose |",
-        "|---|---|---|---|---|---|---|",
+        "| robot | n | m | poses | compiled J⁺ + conditioning µs/pose (maps) | "
+        "numpy J⁺ µs/pose (blocks of 4096) | numpy J⁺ µs/pose (one call) | "
+        "numpy J⁺ + Hessians µs/pose |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     rng = np.random.default_rng(0)
     for path in ROBOTS:
@@ -250,6 +276,9 @@ def section_kinematics(quick: bool) -> str:
         lo = np.array([a.values[0] for a in robot.workspace])
         hi = np.array([a.values[-1] for a in robot.workspace])
         X = rng.uniform(lo, hi, size=(count, robot.m))
+        compiled = CompiledRobot.of(robot)
+        compiled_kinematics(compiled, X[:2])  # compile or load numba's cache outside the timing
+        t_compiled = best_of(lambda c=compiled, X=X: compiled_kinematics(c, X), 3)
 
         def blocks(robot=robot, X=X):
             for i in range(0, len(X), 4096):
@@ -259,8 +288,9 @@ def section_kinematics(quick: bool) -> str:
         t_one = best_of(lambda robot=robot, X=X: evaluate_kinematics(robot, X, hessians=False), 3)
         t_hess = best_of(lambda robot=robot, X=X: evaluate_kinematics(robot, X), 2)
         lines.append(
-            f"| {robot.name} | {robot.n} | {robot.m} | {count} | {1e6 * t_blocks / count:.2f} | "
-            f"{1e6 * t_one / count:.2f} | {1e6 * t_hess / count:.2f} |"
+            f"| {robot.name} | {robot.n} | {robot.m} | {count} | {1e6 * t_compiled / count:.2f} | "
+            f"{1e6 * t_blocks / count:.2f} | {1e6 * t_one / count:.2f} | "
+            f"{1e6 * t_hess / count:.2f} |"
         )
     return "\n".join(lines)
 
@@ -269,65 +299,111 @@ def section_kinematics(quick: bool) -> str:
 
 
 def section_hdf5(quick: bool) -> str:
-    """Writing a map file: chunk writes of the work file and the final file (labels, summary)."""
+    """Writing a map file: chunk writes of the work file, and the finalize step (bit counts,
+    area labels, summary, final file) timed and its peak memory measured in a fresh process."""
     from rpmap.grid import make_axis
-    from rpmap.storage import ChunkResult, MapHeader, create_map
+    from rpmap.storage import ChunkResult, MapHeader, create_map, slab_rows
 
-    side = 10
-    shape = (side,) * (5 if quick else 6)
-    P = math.prod(shape)
-    n, chunk_size = 8, 1024
+    shapes = [(10, 10, 10, 10, 1, 1), (10, 10, 10, 10, 10, 1), (10,) * 6]
+    if not quick:
+        shapes += [(20,) + (10,) * 5, (40,) + (10,) * 5]
+    n, chunk_size, per_task = 8, 1024, 32
+    timer = shutil.which("time") or ("/usr/bin/time" if Path("/usr/bin/time").exists() else None)
+    # finalize alone, in a fresh process, 2 threads as `-j 2` uses; numba's start-up (import,
+    # loading the cached kernels) timed apart
+    finalize_script = (
+        "import sys, time, h5py, numpy as np\n"
+        "from rpmap.storage import _header_from_attrs, resume_map\n"
+        "start = time.perf_counter()\n"
+        "from rpmap.areas import label_areas_fast\n"
+        "label_areas_fast(np.ones((2, 2), bool), (False, False))\n"
+        "print(time.perf_counter() - start)\n"
+        "out = sys.argv[1]\n"
+        "with h5py.File(out + '.partial', 'r') as f:\n"
+        "    header = _header_from_attrs(f, out)\n"
+        "writer = resume_map(out, header)\n"
+        "start = time.perf_counter()\n"
+        "writer.finalize(n_threads=2)\n"
+        "print(time.perf_counter() - start)\n"
+    )
+
+    def blob_bits(shape, centres, radii, start, stop):
+        """Packed good bits of poses [start, stop): 26 sign vectors good on L1 balls, mirrored."""
+        coords = np.stack(np.unravel_index(np.arange(start, stop), shape), axis=1)
+        half = np.zeros((stop - start, 2 ** (n - 1)), dtype=bool)
+        for k, (centre, radius) in enumerate(zip(centres, radii, strict=True)):
+            half[:, ks[k]] = np.abs(coords - centre).sum(axis=1) < radius
+        return np.packbits(np.concatenate([half, half[:, ::-1]], axis=1), axis=1, bitorder="little")
+
     rng = np.random.default_rng(0)
-    axes = tuple(make_axis(f"a{i}", np.linspace(0, 1, side), False) for i in range(len(shape)))
-    header = MapHeader(
-        robot_name="bench", robot_path="", robot_yaml="", engine="nullspace", solver="",
-        tolerances={}, T_min=np.ones(n), T_max=np.full(n, np.inf), max_force_ratio=1e6,
-        singular_threshold=SINGULAR, n=n, m=len(shape), chunk_size=chunk_size, axes=axes,
-    )
-    # good bits shaped like an octapod map: a few sign vectors good on large blobs
-    grid = np.stack(np.meshgrid(*[np.arange(side)] * len(shape), indexing="ij"), -1)
-    grid = grid.reshape(P, -1)
-    half = np.zeros((P, 2 ** (n - 1)), dtype=bool)
-    for k in rng.choice(2 ** (n - 1), 26, replace=False):
-        centre = rng.integers(0, side, len(shape))
-        half[:, k] = np.abs(grid - centre).sum(axis=1) < rng.integers(side, 3 * side)
-    good = np.packbits(np.concatenate([half, half[:, ::-1]], axis=1), axis=1, bitorder="little")
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "bench.areas.h5"
-        start = time.perf_counter()
-        writer = create_map(out, header)
-        per_task = 32
-        for first in range(0, header.n_chunks, per_task):
-            chunks = []
-            for k in range(first, min(first + per_task, header.n_chunks)):
-                a, b = k * chunk_size, min((k + 1) * chunk_size, P)
-                chunks.append(
-                    ChunkResult(
-                        index=k, reachable=np.ones(b - a, bool), conditioning=np.full(b - a, 0.5),
-                        singular=np.zeros(b - a, bool), good=good[a:b],
-                        undecided=np.zeros_like(good[a:b]),
+    ks = rng.choice(2 ** (n - 1), 26, replace=False)
+    lines = [
+        f"- load average before the runs: {' '.join(f'{x:.2f}' for x in os.getloadavg())}",
+        "",
+        "| poses | grid | slabs | chunk writes [s] | numba start-up [s] | finalize [s] | "
+        "finalize µs/pose | finalize process [s] | finalize peak RSS [MB] | file [MB] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for shape in shapes:
+        P = math.prod(shape)
+        axes = tuple(
+            make_axis(f"a{i}", np.linspace(0, 1, size), False) for i, size in enumerate(shape)
+        )
+        header = MapHeader(
+            robot_name="bench", robot_path="", robot_yaml="", engine="nullspace", solver="",
+            tolerances={}, T_min=np.ones(n), T_max=np.full(n, np.inf), max_force_ratio=1e6,
+            singular_threshold=SINGULAR, n=n, m=len(shape), chunk_size=chunk_size, axes=axes,
+        )
+        centres = [rng.integers(0, shape) for _ in ks]
+        radii = [int(rng.integers(10, 30)) for _ in ks]
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "bench.areas.h5"
+            start = time.perf_counter()
+            writer = create_map(out, header)
+            for first in range(0, header.n_chunks, per_task):
+                last = min(first + per_task, header.n_chunks)
+                good = blob_bits(shape, centres, radii, first * chunk_size,
+                                 min(last * chunk_size, P))
+                chunks = []
+                for k in range(first, last):
+                    a, b = (k - first) * chunk_size, min((k + 1) * chunk_size, P) - first * chunk_size
+                    chunks.append(
+                        ChunkResult(
+                            index=k, reachable=np.ones(b - a, bool),
+                            conditioning=np.full(b - a, 0.5), singular=np.zeros(b - a, bool),
+                            good=good[a:b], undecided=np.zeros_like(good[a:b]),
+                        )
                     )
-                )
-            writer.write_chunks(chunks)
-        t_chunks = time.perf_counter() - start
-        start = time.perf_counter()
-        writer.finalize()
-        writer.close()
-        t_final = time.perf_counter() - start
-        size = out.stat().st_size
-    return "\n".join(
-        [
-            "| poses | sign vectors | chunk writes [s] | µs/pose | finalize (labels, summary, "
-            "final file) [s] | µs/pose | file [MB] |",
-            "|---|---|---|---|---|---|---|",
-            f"| {P} | {2**n} | {t_chunks:.2f} | {1e6 * t_chunks / P:.2f} | {t_final:.2f} | "
-            f"{1e6 * t_final / P:.2f} | {size / 1e6:.1f} |",
-            "",
-            "Synthetic map: 52 of 256 sign vectors good (26 mirrored pairs) on blobs of the "
-            f"{'x'.join(map(str, shape))} grid; labels are computed for one of each pair s, −s "
-            "and copied to the other.",
-        ]
-    )
+                writer.write_chunks(chunks)
+            writer.close()
+            t_chunks = time.perf_counter() - start
+            cmd = [sys.executable, "-c", finalize_script, str(out)]
+            start = time.perf_counter()
+            proc = subprocess.run([timer, "-v", *cmd] if timer else cmd, capture_output=True,
+                                  text=True, check=False)
+            t_process = time.perf_counter() - start
+            if proc.returncode != 0:
+                raise RuntimeError(f"finalize failed: {proc.stderr[-2000:]}")
+            t_numba, t_final = (float(x) for x in proc.stdout.split()[-2:])
+            match = re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr)
+            peak = int(match.group(1)) / 1024 if match else math.nan
+            size = out.stat().st_size
+        n_slabs = -(-shape[0] // slab_rows(shape, 2 ** n // 8))
+        lines.append(
+            f"| {P} | {'x'.join(map(str, shape))} | {n_slabs} | {t_chunks:.2f} | {t_numba:.2f} | "
+            f"{t_final:.2f} | "
+            f"{1e6 * t_final / P:.2f} | {t_process:.2f} | {peak:.0f} | {size / 1e6:.1f} |"
+        )
+    lines += [
+        "",
+        "Synthetic maps, 256 sign vectors: 52 good (26 mirrored pairs) on L1 balls of the grid; "
+        "labels are computed for one of each pair s, −s and copied to the other. *finalize* is "
+        "`MapWriter.finalize(n_threads=2)` alone, after *numba start-up* (importing numba and "
+        "loading the cached kernels, once per process); *finalize process* is the whole fresh "
+        "Python process running both, whose peak RSS is given. Slabs: "
+        "finalize streams the work file in slabs of ≤ 2²⁰ poses along the first axis.",
+    ]
+    return "\n".join(lines)
 
 
 # ------------------------------------------------------------------------------ end to end
@@ -452,13 +528,13 @@ def section_target(quick: bool, repeat: int) -> str:
 
 def section_solvers_cli(quick: bool) -> str:
     """qp (default piqp) and lp engines batched across 2 workers, whole command, per test."""
-    points = (5, 5, 2, 1, 1, 1) if quick else (5, 5, 4, 1, 1, 1)
+    points = (5, 5, 2, 1, 1, 1) if quick else (5, 5, 4, 4, 1, 1)
     P = math.prod(points)
     tests = P * 2 ** (8 - 1)
     lines = [
         "| engine | solver | poses | tests | wall [s] | wall − nullspace wall [s] | "
-        "µs per test | same file as nullspace |",
-        "|---|---|---|---|---|---|---|---|",
+        f"µs per test | ≤ {1e6 * TARGET_QP_MEDIAN_S:.0f} µs | same file as nullspace |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     with tempfile.TemporaryDirectory() as tmp:
         # chunks of 10 poses: the solver engines' work is spread over both workers
@@ -474,9 +550,11 @@ def section_solvers_cli(quick: bool) -> str:
             same = subprocess.run([*cmd, "compare", str(ref), str(out)], capture_output=True,
                                   text=True, check=False).returncode == 0
             extra_wall = res["wall"] - base["wall"]
+            per_test = extra_wall / tests
+            met = "met" if per_test <= TARGET_QP_MEDIAN_S else "not met"
             lines.append(
                 f"| {engine} | {solver or 'default'} | {P} | {tests} | {res['wall']:.2f} | "
-                f"{extra_wall:.2f} | {1e6 * extra_wall / tests:.0f} | {'yes' if same else 'no'} |"
+                f"{extra_wall:.2f} | {1e6 * per_test:.0f} | {met} | {'yes' if same else 'no'} |"
             )
     lines += [
         "",

@@ -87,6 +87,146 @@ def label_areas(good: npt.ArrayLike, wraps: Sequence[bool]) -> tuple[npt.NDArray
     return relabel[labels].astype(np.int32, copy=False), int(distinct.size)
 
 
+def label_areas_fast(
+    good: npt.ArrayLike, wraps: Sequence[bool]
+) -> tuple[npt.NDArray[np.int32], int]:
+    """:func:`label_areas` by a compiled union-find (numba): the same labels, much faster.
+
+    Parameters and returns as :func:`label_areas`.
+    """
+    mask = np.asarray(good, dtype=bool)
+    if mask.ndim == 0:
+        mask = mask.reshape(1)
+    if len(wraps) != mask.ndim:
+        raise ValueError(f"wraps has {len(wraps)} entries for a {mask.ndim}-D grid")
+    packed = np.ascontiguousarray(mask).view(np.uint8).reshape(-1, 1)
+    labels, n = label_packed(packed, 0, mask.shape, wraps)
+    return labels.reshape(mask.shape), n
+
+
+def label_packed(
+    packed: npt.NDArray[np.uint8], k: int, shape: Sequence[int], wraps: Sequence[bool]
+) -> tuple[npt.NDArray[np.int32], int]:
+    """Areas of bit column k of packed rows, face-connected (compiled, releases the GIL).
+
+    Parameters
+    ----------
+    packed
+        Shape (P, B) uint8, P = prod(shape): row p holds the bits of pose p (C order), bit k of
+        the row (``np.packbits(..., bitorder="little")``) True where the sign vector is good.
+    shape, wraps
+        The grid and its wrap flags, one per axis.
+
+    Returns
+    -------
+    labels
+        Shape (P,) int32: 0 outside areas, 1..n_areas by first pose in C order.
+    n_areas
+        Number of areas.
+    """
+    from rpmap.areas_kernels import label_cells
+
+    labels = np.empty(packed.shape[0], dtype=np.int32)
+    byte, bit = divmod(int(k), 8)
+    n = label_cells(
+        packed,
+        byte,
+        bit,
+        np.asarray(shape, dtype=np.int64),
+        np.asarray(wraps, dtype=np.bool_),
+        labels,
+    )
+    return labels, int(n)
+
+
+def label_shuffled(
+    packed: npt.NDArray[np.uint8],
+    k: int,
+    shape: Sequence[int],
+    wraps: Sequence[bool],
+    n_values: int,
+) -> tuple[int, IntArray, npt.NDArray[np.uint8]]:
+    """:func:`label_packed` for writing: (n_areas, area sizes (n_areas,), the int32 labels padded
+    with 0 to ``n_values`` and byte-shuffled as HDF5's shuffle filter stores them (4 n_values,))."""
+    from rpmap.areas_kernels import label_cells_shuffled
+
+    byte, bit = divmod(int(k), 8)
+    n, sizes, shuffled = label_cells_shuffled(
+        packed,
+        byte,
+        bit,
+        np.asarray(shape, dtype=np.int64),
+        np.asarray(wraps, dtype=np.bool_),
+        int(n_values),
+    )
+    return int(n), sizes, shuffled
+
+
+class AreaStitcher:
+    """Areas of one mask labelled in slabs of whole hyperplanes along axis 0, joined.
+
+    Label each slab on its own (:func:`label_packed` with axis 0 not wrapping), in order, and
+    :meth:`add` it; provisional label l of slab j is ``l + offset`` (the areas of the earlier
+    slabs come first), so provisional labels increase with the first pose. :meth:`add` joins the
+    labels facing each other across the slab boundary (and, at :meth:`finish`, across the seam of
+    a wrapping axis 0) in a union-find over provisional labels. :meth:`finish` renumbers the
+    roots in increasing order: slab labels mapped through ``new_id[l + offset]`` equal
+    :func:`label_areas` of the whole grid. Memory: two hyperplanes of labels and O(provisional
+    areas).
+    """
+
+    def __init__(self, wrap_first_axis: bool, n_rows: int) -> None:
+        self._seam = bool(wrap_first_axis) and n_rows >= 3
+        self._parent = np.zeros(1, dtype=np.int32)  # union-find over labels 0..n_provisional
+        self._sizes = np.zeros(1, dtype=np.int64)  # (grown by doubling)
+        self._first_plane: np.ndarray | None = None
+        self._last_plane: np.ndarray | None = None
+        self.offsets: list[int] = []
+        self.n_provisional = 0
+
+    def add(
+        self, n_areas: int, sizes: np.ndarray, first_plane: np.ndarray, last_plane: np.ndarray
+    ) -> int:
+        """Record the next slab: its area count, area sizes (n_areas,), its first and last
+        hyperplane of slab labels (H,) int32. Returns the slab's label offset."""
+        from rpmap.areas_kernels import join_labels
+
+        offset = self.n_provisional
+        end = offset + int(n_areas) + 1
+        if end > self._parent.size:
+            grown = max(end, 2 * self._parent.size)
+            self._parent = np.concatenate(
+                [self._parent[: offset + 1], np.zeros(grown - offset - 1, np.int32)]
+            )
+            self._sizes = np.concatenate(
+                [self._sizes[: offset + 1], np.zeros(grown - offset - 1, np.int64)]
+            )
+        self._parent[offset + 1 : end] = np.arange(offset + 1, end, dtype=np.int32)
+        self._sizes[offset + 1 : end] = sizes
+        self.offsets.append(offset)
+        self.n_provisional = end - 1
+        first = np.where(first_plane > 0, first_plane + offset, 0).astype(np.int32)
+        last = np.where(last_plane > 0, last_plane + offset, 0).astype(np.int32)
+        if self._last_plane is None:
+            self._first_plane = first if self._seam else None  # needed only for the seam
+        else:
+            join_labels(self._parent, self._last_plane, first)
+        self._last_plane = last
+        return offset
+
+    def finish(self) -> tuple[npt.NDArray[np.int32], int, IntArray]:
+        """new_id (n_provisional + 1,) int32, n_areas, sizes (n_areas,) of the whole grid."""
+        from rpmap.areas_kernels import join_labels, renumber
+
+        parent = self._parent[: self.n_provisional + 1]
+        if self._seam and self._first_plane is not None:
+            join_labels(parent, self._first_plane, self._last_plane)
+        new_id, n = renumber(parent)
+        provisional_sizes = self._sizes[: self.n_provisional + 1]
+        sizes = np.bincount(new_id, weights=provisional_sizes, minlength=int(n) + 1)
+        return new_id, int(n), np.rint(sizes[1:]).astype(np.int64)
+
+
 def area_sizes(labels: npt.ArrayLike, n_areas: int) -> IntArray:
     """Shape (n_areas,): number of poses of areas 1..n_areas."""
     counts = np.bincount(np.asarray(labels).reshape(-1), minlength=n_areas + 1)

@@ -56,6 +56,36 @@ def _default_evaluate(robot: Any, poses: np.ndarray) -> Any:
     return evaluate_kinematics(robot, poses, hessians=False)  # maps need J⁺ only
 
 
+class CompiledEvaluate:
+    """J⁺, reachability and conditioning from the compiled kernel (the maps' default);
+    :func:`_default_evaluate` is the numpy reference. Its results also tell
+    :func:`_test_block` to use the engine's compiled ``test_packed``."""
+
+    def __init__(self, robot: Any) -> None:
+        from rpmap.kinematics.compiled import CompiledRobot
+
+        self.robot = CompiledRobot.of(robot)
+
+    def __call__(self, robot: Any, poses: np.ndarray) -> Any:
+        from types import SimpleNamespace
+
+        from rpmap.kinematics.compiled import compiled_kinematics
+
+        reachable, jacobian, conditioning = compiled_kinematics(self.robot, poses)
+        return SimpleNamespace(reachable=reachable, jacobian=jacobian, conditioning=conditioning)
+
+
+def _use_threads(robot: Any, engine: Any, evaluate: Any, capacity: Any) -> bool:
+    """Whether a task's work is (almost) all in compiled nogil kernels, so threads beat processes."""
+    uses_kernel = getattr(engine, "uses_kernel", None)
+    return (
+        evaluate is None
+        and capacity is None
+        and uses_kernel is not None
+        and uses_kernel(int(robot.n), int(robot.m))
+    )
+
+
 def _max_force_ratio(engine: Any) -> float:
     ratio = getattr(engine, "max_force_ratio", None)
     if ratio is None:
@@ -175,6 +205,7 @@ def _test_block(
     n = int(robot.n)
     S = 2**n
     kin = evaluate(robot, poses)
+    packed = getattr(engine, "test_packed", None) if isinstance(evaluate, CompiledEvaluate) else None
     reachable = np.asarray(kin.reachable, dtype=bool).reshape(count)
     conditioning = np.asarray(kin.conditioning, dtype=float).reshape(count)
     conditioning = np.where(reachable & np.isfinite(conditioning), conditioning, 0.0)
@@ -187,7 +218,15 @@ def _test_block(
         jacobians = np.asarray(kin.jacobian, dtype=float)[tested]
         want = (int(tested.sum()), S)
         canonical = getattr(engine, "test_canonical", None)
-        if canonical is not None:  # exact engines: the half table, no undecided entries
+        if packed is not None:  # the compiled kernels: bit-packed good table, exact
+            bits = packed(jacobians, bounds)
+            if bits.shape != (want[0], n_bytes):
+                raise SolverError(
+                    f"engine {getattr(engine, 'name', engine)!r} returned packed bits "
+                    f"{bits.shape}; expected {(want[0], n_bytes)}"
+                )
+            good_bits[tested] = bits
+        elif canonical is not None:  # exact engines: the half table, no undecided entries
             half, _ = canonical(jacobians, bounds)
             if half.shape != (want[0], S // 2):
                 raise SolverError(
@@ -229,18 +268,25 @@ def evaluate_chunks(
     singular_threshold: float,
     evaluate: Callable[[Any, np.ndarray], Any] | None = None,
     capacity: dict[str, Any] | None = None,
+    compiled: bool = True,
 ) -> list[ChunkResult]:
     """Compute several chunks of a map in one task (see :func:`evaluate_chunk` for the rest).
 
     The poses of consecutive chunks are evaluated together in blocks of ``BLOCK_POSES``; the
     results do not depend on how chunks are grouped into tasks or blocks.
 
+    compiled
+        Kinematics and (for engines with ``test_packed``) the engine from the compiled kernels;
+        False: the numpy reference code. Same results either way. Ignored when ``evaluate`` is
+        given.
+
     Returns
     -------
     list of ChunkResult
         One per index of ``chunk_indices``, in that order.
     """
-    evaluate = evaluate or _default_evaluate
+    if evaluate is None:
+        evaluate = CompiledEvaluate(robot) if compiled else _default_evaluate
     indices = [int(k) for k in chunk_indices]
     results: list[ChunkResult] = []
     # runs of consecutive chunk indices share one pose array
@@ -344,6 +390,7 @@ def map_areas(
     capacity: dict[str, Any] | None = None,
     backend: str = "loky",
     scheduler: str | None = None,
+    compiled: bool = True,
 ) -> MapFile:
     """Compute the anti-backlash map of ``robot`` over a grid and write it to ``out_path``.
 
@@ -386,6 +433,11 @@ def map_areas(
     scheduler
         Dask scheduler address (``tcp://host:8786``) for the dask backend; None starts a local
         cluster. Must be None for loky.
+    compiled
+        Use the compiled kernels (numba) for the kinematics and the nullspace engine's fast
+        method; False: the numpy reference code (same file, slower). With the loky backend, maps
+        whose work is all in those kernels (nullspace engine, r <= 2, no capacity) run their
+        tasks in ``n_jobs`` threads instead of processes: no worker start-up, no pickling.
 
     Returns
     -------
@@ -461,29 +513,23 @@ def map_areas(
                 tasks = (
                     delayed(evaluate_chunks)(
                         robot, axes, chunk_size, group, engine, bounds, singular_threshold,
-                        evaluate, capacity,
+                        evaluate, capacity, compiled,
                     )
                     for group in groups
                 )
-                for chunks in _run_tasks(tasks, n_jobs, backend, client):
+                local = backend
+                if backend == "loky" and compiled and _use_threads(robot, engine, evaluate, capacity):
+                    local = "threading"
+                    _warm_up_kernels(robot, engine, bounds)
+                for chunks in _run_tasks(tasks, n_jobs, local, client):
                     writer.write_chunks(chunks)
                     if bar is not None:
                         bar.update(len(chunks))
         finally:
             if bar is not None:
                 bar.close()
-        label_many = None
-        if n_jobs != 1:
-
-            def label_many(masks: list, wraps: tuple) -> list:
-                from joblib import delayed
-
-                from rpmap.areas import label_areas
-
-                tasks = (delayed(label_areas)(mask, wraps) for mask in masks)
-                return list(_run_tasks(tasks, n_jobs, backend, client))
-
-        writer.finalize(label_many=label_many)
+        # areas are labelled in threads of this process (compiled kernels, no pickling)
+        writer.finalize(n_threads=n_jobs if n_jobs > 0 else (os.cpu_count() or 1))
     finally:
         writer.close()
         if client is not None:
@@ -510,4 +556,17 @@ def _run_tasks(tasks: Any, n_jobs: int, backend: str, client: Any) -> Any:
     if n_jobs == 1:  # in process: no pickling, no worker start-up
         yield from Parallel(n_jobs=1, return_as="generator")(tasks)
         return
-    yield from Parallel(n_jobs=n_jobs, return_as="generator", pre_dispatch="2*n_jobs")(tasks)
+    yield from Parallel(
+        n_jobs=n_jobs, return_as="generator", pre_dispatch="2*n_jobs",
+        backend="threading" if backend == "threading" else None,
+    )(tasks)
+
+
+def _warm_up_kernels(robot: Any, engine: Any, bounds: Any) -> None:
+    """Compile (or load from numba's cache) the kernels once, before the threads need them."""
+    from rpmap.kinematics.compiled import CompiledRobot, compiled_kinematics
+
+    n, m = int(robot.n), int(robot.m)
+    compiled_kinematics(CompiledRobot.of(robot), np.zeros((1, m)))
+    J = np.eye(n, m)[None] + np.eye(n, m, -m)[None]  # full rank, finite
+    engine.test_packed(J, bounds)

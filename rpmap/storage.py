@@ -7,9 +7,10 @@ Writing is in two stages so that no reader ever accepts an unfinished map:
    computation writes it chunk by chunk (:meth:`MapWriter.write_chunk`, flushed after every chunk,
    ``/result/chunk_done`` marks the chunk) — an interrupted run leaves exactly this file behind, and
    :func:`resume_map` continues it.
-2. :meth:`MapWriter.finalize` labels the areas, computes the summary, writes the final layout into
-   ``OUT.tmp``, renames it to ``OUT`` (atomic on one file system, ``os.replace``) and deletes the
-   work file. The final file depends only on the per-pose results, so a resumed run gives the same
+2. :meth:`MapWriter.finalize` labels the areas, computes the summary (streaming the work file in
+   slabs of whole hyperplanes along the first grid axis, :data:`SLAB_POSES`, so memory does not
+   grow with the grid), writes the final layout into ``OUT.tmp``, renames it to ``OUT`` (atomic
+   on one file system, ``os.replace``) and deletes the work file. The final file depends only on the per-pose results, so a resumed run gives the same
    datasets and attributes as an uninterrupted one (apart from ``started``, ``finished`` and
    ``command``).
 
@@ -23,8 +24,9 @@ Final layout (P = prod(shape) poses in C order, S = 2**n sign vectors, B = ceil(
 - /signs/matrix (S, n) int8, attr index_rule; /signs/strings (S,) bytes.
 - /result/good, /result/undecided (P, B) uint8: ``np.packbits(bits, axis=-1, bitorder="little")``;
   /result/chunk_done (n_chunks,) bool.
-- /areas/labels (K, *shape) int32 gzip, /areas/sign_index (K,), /areas/table/{sign_index, area_id,
-  size, share} (one row per area; share of tested poses).
+- /areas/labels (K, *shape) int32 gzip (shuffled; one HDF5 chunk per sign vector and slab),
+  /areas/sign_index (K,), /areas/table/{sign_index, area_id, size, share} (one row per area;
+  share of tested poses).
 - /summary/coverage, n_areas, undecided, rank, good_count, largest_share (S,).
 """
 
@@ -34,7 +36,7 @@ import datetime as _dt
 import json
 import math
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -48,9 +50,9 @@ FORMAT = "rpmap-areas"
 FORMAT_VERSION = 1
 PARTIAL_SUFFIX = ".partial"
 TMP_SUFFIX = ".tmp"
-LABELS_COMPRESSION_LEVEL = 4
-# Largest HDF5 chunk (bytes) of /areas/labels holding one whole sign vector's labels.
-MAX_LABEL_CHUNK_BYTES = 64 * 2**20
+# gzip level of /areas/labels (shuffled int32; level 2 is about twice as fast as 4, files barely
+# larger: areas compress very well)
+LABELS_COMPRESSION_LEVEL = 2
 # Attributes that may differ between a resumed and an uninterrupted run of the same map.
 VOLATILE_ATTRS = frozenset({"started", "finished", "command"})
 
@@ -327,24 +329,34 @@ class MapWriter:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def finalize(self, label_many: LabelMany | None = None) -> Path:
+    def finalize(self, n_threads: int = 1) -> Path:
         """Label areas, write the summary and the final file ``OUT``; remove the work file.
+
+        The work file is streamed in slabs of whole hyperplanes along the first grid axis
+        (:func:`slab_rows`), so memory does not grow with the grid: one pass copies the per-pose
+        datasets and the bit tables and counts bits; the areas of each sign vector are labelled
+        slab by slab and joined across slab boundaries (:class:`rpmap.areas.AreaStitcher`), then
+        labelled again and written with their final numbering (when the grid is one slab, the
+        first labelling is final and written at once). Mirror sign vectors (s and −s with equal
+        good poses) share the labels of the first of the two.
 
         Parameters
         ----------
-        label_many
-            ``label_many(masks, wraps) -> [(labels, n_areas), ...]``, one per mask, as
-            :func:`rpmap.areas.label_areas` would return them: lets the caller label several sign
-            vectors at once in its workers (:mod:`rpmap.batch` does). None: one by one here.
+        n_threads
+            Threads labelling and compressing sign vectors at once (the file is the same for
+            any number).
 
         Raises
         ------
         ResultFileError
             If some chunk is not written yet.
         """
+        import zlib
+
         import h5py
 
-        from rpmap.areas import area_sizes, label_areas, rank_signs
+        from rpmap.areas import AreaStitcher, label_packed, label_shuffled, rank_signs
+        from rpmap.areas_kernels import count_sizes, map_labels
         from rpmap.signs import INDEX_RULE
 
         if self.pending_chunks:
@@ -354,19 +366,20 @@ class MapWriter:
         h = self.header
         src = self._f
         shape = h.shape
-        reachable = np.asarray(src["work/reachable"][()], dtype=bool)
-        singular = np.asarray(src["work/singular"][()], dtype=bool)
-        conditioning = np.asarray(src["work/conditioning"][()], dtype=float)
-        tested = reachable & ~singular
-        n_tested = int(np.count_nonzero(tested))
-        good_all = np.asarray(src["result/good"][()], dtype=np.uint8)
-        undecided_all = np.asarray(src["result/undecided"][()], dtype=np.uint8)
+        S, B, P = h.n_signs, h.n_bytes, h.n_poses
         wraps = tuple(a.wraps for a in h.axes)
-        S = h.n_signs
+        plane = P // shape[0]  # poses per hyperplane of the first axis
+        rows = slab_rows(shape, B)
+        slabs = [(r, min(r + rows, shape[0])) for r in range(0, shape[0], rows)]
         matrix, strings = _sign_tables(h.n)
+        bits_layout = _bits_layout((P, B))
 
         tmp = Path(str(self.out_path) + TMP_SUFFIX)
-        with h5py.File(tmp, "w") as out:
+        cache = 4 * bits_layout["chunks"][0] * B if bits_layout else 2**20
+        with (
+            h5py.File(tmp, "w", rdcc_nbytes=cache, rdcc_w0=1.0) as out,
+            _ordered_map(n_threads) as run_all,
+        ):
             for key, value in _root_attrs(h).items():
                 out.attrs[key] = value
             out.attrs["started"] = src.attrs["started"]
@@ -375,90 +388,155 @@ class MapWriter:
             out.attrs["complete"] = False
             _write_grid(out, h.axes)
             poses = out.create_group("poses")
-            poses.create_dataset("reachable", data=reachable.reshape(shape))
-            d = poses.create_dataset("conditioning", data=conditioning.reshape(shape))
-            d.attrs["unit"] = "1"
-            poses.create_dataset("singular", data=singular.reshape(shape))
+            reachable_ds = poses.create_dataset("reachable", shape=shape, dtype=bool)
+            conditioning_ds = poses.create_dataset("conditioning", shape=shape, dtype=np.float64)
+            conditioning_ds.attrs["unit"] = "1"
+            singular_ds = poses.create_dataset("singular", shape=shape, dtype=bool)
             signs = out.create_group("signs")
             d = signs.create_dataset("matrix", data=matrix)
             d.attrs["index_rule"] = "row k: " + INDEX_RULE
             signs.create_dataset("strings", data=strings)
             res = out.create_group("result")
-            bits_layout = _bits_layout(good_all.shape)
-            res.create_dataset("good", data=good_all, **bits_layout)
-            res.create_dataset("undecided", data=undecided_all, **bits_layout)
+            good_ds = res.create_dataset("good", shape=(P, B), dtype=np.uint8, **bits_layout)
+            undecided_ds = res.create_dataset(
+                "undecided", shape=(P, B), dtype=np.uint8, **bits_layout
+            )
             res.create_dataset("chunk_done", data=np.asarray(src["result/chunk_done"][()]))
 
-            # per-sign statistics; one unpacked bit column at a time keeps memory at O(P)
+            # one pass over the work file: copy, count bits and tested poses, compare mirrors
             good_count = np.zeros(S, dtype=np.int64)
             undecided_count = np.zeros(S, dtype=np.int64)
-            n_areas = np.zeros(S, dtype=np.int64)
-            largest = np.zeros(S, dtype=np.int64)
-            good_count[:] = _bit_counts(good_all, S)
-            undecided_count[:] = _bit_counts(undecided_all, S)
+            mirror_differs = np.zeros(S, dtype=bool)
+            n_tested = 0
+            good_slab = None
+            for r0, r1 in slabs:
+                a, b = r0 * plane, r1 * plane
+                slab_shape = (r1 - r0, *shape[1:])
+                reachable = np.asarray(src["work/reachable"][a:b], dtype=bool)
+                singular = np.asarray(src["work/singular"][a:b], dtype=bool)
+                n_tested += int(np.count_nonzero(reachable & ~singular))
+                reachable_ds[r0:r1] = reachable.reshape(slab_shape)
+                singular_ds[r0:r1] = singular.reshape(slab_shape)
+                conditioning_ds[r0:r1] = np.asarray(
+                    src["work/conditioning"][a:b], dtype=np.float64
+                ).reshape(slab_shape)
+                del reachable, singular
+                undecided_slab = _read_bits(src["result/undecided"], a, b)
+                undecided_count += _bit_counts(undecided_slab, S)
+                _write_bits(undecided_ds, a, undecided_slab, run_all)
+                del undecided_slab
+                good_slab = _read_bits(src["result/good"], a, b)
+                good_count += _bit_counts(good_slab, S)
+                mirror_differs |= _mirror_differences(good_slab, S)
+                _write_bits(good_ds, a, good_slab, run_all)
+                if len(slabs) > 1:
+                    good_slab = None
+
             with_good = np.flatnonzero(good_count > 0)
-            areas = out.create_group("areas")
             K = int(with_good.size)
+            # sign vectors to label; the others are mirrors (-s of an earlier s, same good poses)
+            copy_of = {
+                int(k): S - 1 - int(k)
+                for k in with_good
+                if S - 1 - int(k) < int(k)
+                and good_count[S - 1 - int(k)] > 0
+                and not mirror_differs[int(k)]
+            }
+            to_label = [int(k) for k in with_good if int(k) not in copy_of]
+            rows_of: dict[int, list[int]] = {}
+            for row, k in enumerate(with_good):
+                rows_of.setdefault(copy_of.get(int(k), int(k)), []).append(row)
+
+            areas = out.create_group("areas")
+            chunk = (1, rows, *shape[1:])
             labels_ds = areas.create_dataset(
                 "labels",
                 shape=(K, *shape),
                 dtype=np.int32,
-                # one sign vector per HDF5 chunk while that stays small, else h5py's choice
-                chunks=((1, *shape) if 4 * math.prod(shape) <= MAX_LABEL_CHUNK_BYTES else True)
-                if K
-                else None,
+                chunks=chunk if K else None,
                 compression="gzip" if K else None,
                 compression_opts=LABELS_COMPRESSION_LEVEL if K else None,
                 shuffle=bool(K),
             )
             labels_ds.attrs["unit"] = "1"
             areas.create_dataset("sign_index", data=with_good.astype(np.int64))
+
+            def write_labels(k: int, r0: int, blob: bytes) -> None:
+                for row in rows_of[k]:
+                    labels_ds.id.write_direct_chunk((row, r0) + (0,) * (len(shape) - 1), blob)
+
+            found: dict[int, tuple[int, np.ndarray]] = {}  # sign -> (n_areas, sizes)
+            chunk_poses = rows * plane
+            if len(slabs) == 1:
+                column_of, columns = _sign_columns(good_slab, to_label)
+                good_slab = None
+
+                def label_whole(k: int) -> tuple[int, np.ndarray, bytes]:
+                    packed = columns[column_of[k // 8]].reshape(-1, 1)
+                    count, sizes, shuffled = label_shuffled(packed, k % 8, shape, wraps, P)
+                    return count, sizes, zlib.compress(shuffled, LABELS_COMPRESSION_LEVEL)
+
+                for k, (count, sizes, blob) in zip(
+                    to_label, run_all(label_whole, to_label), strict=True
+                ):
+                    found[k] = (count, sizes)
+                    write_labels(k, 0, blob)
+            else:
+                slab_wraps = (False, *wraps[1:])
+                group = max(1, STITCH_BYTES // (8 * plane))
+                for g0 in range(0, len(to_label), group):
+                    members = to_label[g0 : g0 + group]
+                    stitchers = {k: AreaStitcher(wraps[0], shape[0]) for k in members}
+                    for r0, r1 in slabs:  # first labelling: join across slab boundaries
+                        column_of, columns = _sign_columns(
+                            _read_bits(src["result/good"], r0 * plane, r1 * plane), members
+                        )
+                        slab_shape = (r1 - r0, *shape[1:])
+
+                        def label_slab(
+                            k, column_of=column_of, columns=columns, slab_shape=slab_shape
+                        ):
+                            packed = columns[column_of[k // 8]].reshape(-1, 1)
+                            labels, count = label_packed(packed, k % 8, slab_shape, slab_wraps)
+                            sizes = count_sizes(labels, count)
+                            return count, sizes, labels[:plane].copy(), labels[-plane:].copy()
+
+                        for k, part in zip(members, run_all(label_slab, members), strict=True):
+                            stitchers[k].add(*part)
+                    final = {k: stitchers[k].finish() for k in members}
+                    for k in members:
+                        found[k] = final[k][1:]
+                    for j, (r0, r1) in enumerate(slabs):  # again, with the final numbering
+                        column_of, columns = _sign_columns(
+                            _read_bits(src["result/good"], r0 * plane, r1 * plane), members
+                        )
+                        slab_shape = (r1 - r0, *shape[1:])
+
+                        def relabel_slab(
+                            k,
+                            column_of=column_of,
+                            columns=columns,
+                            slab_shape=slab_shape,
+                            j=j,
+                            final=final,
+                            stitchers=stitchers,
+                        ):
+                            packed = columns[column_of[k // 8]].reshape(-1, 1)
+                            labels, _ = label_packed(packed, k % 8, slab_shape, slab_wraps)
+                            map_labels(labels, final[k][0], stitchers[k].offsets[j])
+                            return _deflate_labels(labels, final[k][1], chunk_poses)[1]
+
+                        for k, blob in zip(members, run_all(relabel_slab, members), strict=True):
+                            write_labels(k, r0, blob)
+                    del stitchers, final
+            good_slab = None
+
+            n_areas = np.zeros(S, dtype=np.int64)
+            largest = np.zeros(S, dtype=np.int64)
             table_sign, table_id, table_size, table_share = [], [], [], []
-            one_row_chunks = K > 0 and labels_ds.chunks == (1, *shape)
-            row_of = {int(k): row for row, k in enumerate(with_good)}
-            done: dict[int, tuple[int, np.ndarray]] = {}  # sign -> (areas, sizes)
-            # sign vectors to label (the others are mirrors of one of them, s and -s alike)
-            to_label = [
-                int(k)
-                for k in with_good
-                if not (
-                    S - 1 - int(k) < int(k)
-                    and good_count[S - 1 - int(k)] > 0
-                    and np.array_equal(
-                        _bit_column(good_all, int(k)), _bit_column(good_all, S - 1 - int(k))
-                    )
-                )
-            ]
-            labelled: dict[int, tuple[np.ndarray, int]] = {}
-            group = LABEL_GROUP if label_many is not None else 1
-            labelling = set(to_label)
-            next_pos = 0  # to_label[next_pos:] are not labelled yet (same order as with_good)
-            for row, k in enumerate(with_good):
+            for k in with_good:
                 k = int(k)
-                mirror = S - 1 - k
-                if k in labelling and k not in labelled:  # label the next group of sign vectors
-                    batch = to_label[next_pos : next_pos + group]
-                    next_pos += len(batch)
-                    masks = [_bit_column(good_all, j).astype(bool).reshape(shape) for j in batch]
-                    if label_many is None:
-                        found = [label_areas(masks[0], wraps)]
-                    else:
-                        found = list(label_many(masks, wraps))
-                    labelled.update(zip(batch, found, strict=True))
-                if k not in labelling:
-                    # s and -s have the same good poses (always, for exact engines): same labels
-                    count, sizes = done[mirror]
-                    if one_row_chunks:
-                        origin = (row_of[mirror],) + (0,) * len(shape)
-                        _, raw = labels_ds.id.read_direct_chunk(origin)
-                        labels_ds.id.write_direct_chunk((row,) + (0,) * len(shape), raw)
-                    else:
-                        labels_ds[row] = labels_ds[row_of[mirror]]
-                else:
-                    labels, count = labelled.pop(k)
-                    labels_ds[row] = labels
-                    sizes = area_sizes(labels, count)
-                    done[k] = (count, sizes)
+                count, sizes = found[copy_of.get(k, k)]
                 n_areas[k] = count
                 largest[k] = int(sizes.max()) if count else 0
                 table_sign.append(np.full(count, k, dtype=np.int64))
@@ -498,12 +576,122 @@ class MapWriter:
         return self.out_path
 
 
-# Sign vectors labelled together by a ``label_many`` callable of MapWriter.finalize.
-LABEL_GROUP = 8
-LabelMany = Callable[[list, tuple], Any]
-# Final-file /result/good and /result/undecided: gzip level and rows per HDF5 chunk.
+# Finalize streams the work file in slabs of whole hyperplanes along the first grid axis, of at
+# most SLAB_POSES poses and SLAB_BYTES bytes of packed bits per table (at least one hyperplane):
+# its memory is bounded by the slab, not the grid. A grid of one slab is labelled in one pass.
+SLAB_POSES = 2**20
+SLAB_BYTES = 2**25
+# Bytes of slab-boundary labels held at once (two hyperplanes per sign vector being joined).
+STITCH_BYTES = 2**26
+# Final-file /result/good and /result/undecided: gzip level and rows per HDF5 chunk (≤ 2 MiB).
 BITS_COMPRESSION_LEVEL = 1
 BITS_CHUNK_ROWS = 65536
+BITS_CHUNK_BYTES = 2**21
+
+
+def slab_rows(shape: Sequence[int], n_bytes: int) -> int:
+    """Hyperplanes of the first axis per finalize slab (≥ 1): SLAB_POSES, SLAB_BYTES allowing."""
+    plane = math.prod(shape[1:])
+    poses = max(1, min(SLAB_POSES, SLAB_BYTES // max(1, n_bytes)))
+    return max(1, min(int(shape[0]), poses // max(1, plane)))
+
+
+def _deflate_labels(labels: np.ndarray, n_areas: int, chunk_poses: int) -> tuple[np.ndarray, bytes]:
+    """Area sizes (n_areas,) of flat labels, and their /areas/labels chunk as stored: int32
+    padded with 0 to ``chunk_poses``, shuffled, gzip (the dataset's filters, applied here)."""
+    import zlib
+
+    from rpmap.areas_kernels import sizes_and_shuffle
+
+    sizes, shuffled = sizes_and_shuffle(labels, n_areas, chunk_poses)
+    return sizes, zlib.compress(shuffled, LABELS_COMPRESSION_LEVEL)
+
+
+class _ordered_map:
+    """``with _ordered_map(n) as run_all: run_all(fn, items)`` yields fn(item) in order, computed by
+    ``n`` threads (a few items ahead, so memory stays bounded); in this thread when n ≤ 1."""
+
+    def __init__(self, n_threads: int) -> None:
+        self.n_threads = max(1, int(n_threads))
+        self._pool = None
+
+    def __enter__(self):
+        if self.n_threads > 1:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(self.n_threads)
+        return self.run_all
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def run_all(self, fn, items):
+        if self._pool is None:
+            yield from map(fn, items)
+            return
+        from collections import deque
+
+        pending: deque = deque()
+        for item in items:
+            pending.append(self._pool.submit(fn, item))
+            if len(pending) >= 2 * self.n_threads:
+                yield pending.popleft().result()
+        while pending:
+            yield pending.popleft().result()
+
+
+def _sign_columns(packed: np.ndarray, signs: Sequence[int]) -> tuple[dict[int, int], np.ndarray]:
+    """The byte columns of ``packed`` (P, B) holding the bits of ``signs``, each contiguous:
+    ({byte: row of columns}, columns (n_bytes, P) uint8); sign k is bit k % 8 of its row."""
+    from rpmap.areas_kernels import byte_columns
+
+    needed = sorted({int(k) // 8 for k in signs})
+    columns = byte_columns(packed, np.asarray(needed, dtype=np.int64))
+    return {byte: row for row, byte in enumerate(needed)}, columns
+
+
+def _read_bits(ds, start: int, stop: int) -> np.ndarray:
+    """Rows [start, stop) of a packed bit table (P, B) as a C-contiguous uint8 array."""
+    return np.ascontiguousarray(ds[start:stop], dtype=np.uint8)
+
+
+def _write_bits(ds, start: int, packed: np.ndarray, run_all) -> None:
+    """Write rows [start, start + len(packed)) of a final bit table (P, B) with gzip chunks.
+
+    The HDF5 chunks lying wholly in these rows are compressed by ``run_all`` (threads) and
+    written as they are stored (all-zero chunks are left unwritten: they read as the fill value
+    0); the rows of a chunk shared with the previous or next slab go through h5py (the file's
+    chunk cache keeps that chunk until it is complete).
+    """
+    import zlib
+
+    P = ds.shape[0]
+    stop = start + packed.shape[0]
+    c = ds.chunks[0]
+    first = -(-start // c)
+    last = -(-P // c) if stop == P else stop // c
+    if last <= first:
+        ds[start:stop] = packed
+        return
+    a, b = first * c, min(last * c, P)
+    if start < a:
+        ds[start:a] = packed[: a - start]
+    if b < stop:
+        ds[b:stop] = packed[b - start :]
+
+    def deflate(j: int) -> bytes | None:
+        rows = packed[j * c - start : min((j + 1) * c, P) - start]
+        if not rows.any():
+            return None
+        if rows.shape[0] < c:
+            rows = np.concatenate([rows, np.zeros((c - rows.shape[0], rows.shape[1]), np.uint8)])
+        return zlib.compress(np.ascontiguousarray(rows), BITS_COMPRESSION_LEVEL)
+
+    for j, blob in zip(range(first, last), run_all(deflate, range(first, last)), strict=True):
+        if blob is not None:
+            ds.id.write_direct_chunk((j * c, 0), blob)
 
 
 def _bits_layout(shape: tuple[int, int]) -> dict[str, Any]:
@@ -511,34 +699,45 @@ def _bits_layout(shape: tuple[int, int]) -> dict[str, Any]:
     P, B = shape
     if P == 0:
         return {}
+    rows = max(1, min(P, BITS_CHUNK_ROWS, BITS_CHUNK_BYTES // max(1, B)))
     return {
-        "chunks": (min(P, BITS_CHUNK_ROWS), B),
+        "chunks": (rows, B),
         "compression": "gzip",
         "compression_opts": BITS_COMPRESSION_LEVEL,
     }
 
 
-def _bit_column(packed: np.ndarray, k: int) -> np.ndarray:
-    """Shape (P,) uint8 0/1: bit k of the little-endian packed rows ``packed`` (P, B)."""
-    byte, bit = divmod(int(k), 8)
-    return (packed[:, byte] >> bit) & 1
+def _as_words(packed: np.ndarray) -> np.ndarray | None:
+    """Packed rows (P, B) as little-endian uint64 words (P, B/8), or None when B % 8 != 0."""
+    import sys
+
+    if packed.shape[1] % 8 or sys.byteorder != "little":
+        return None
+    return np.ascontiguousarray(packed, dtype=np.uint8).view(np.uint64)
 
 
 def _bit_counts(packed: np.ndarray, S: int) -> np.ndarray:
-    """Shape (S,) int64: number of rows with bit k set, for packed rows (P, ceil(S/8)).
+    """Shape (S,) int64: number of rows with bit k set, for packed rows (P, ceil(S/8))."""
+    from rpmap.areas_kernels import bit_counts_bytes, bit_counts_words
 
-    Works on contiguous byte columns, skipping all-zero ones (the undecided table of an exact
-    engine, sign vectors never good).
-    """
-    counts = np.zeros(8 * packed.shape[1], dtype=np.int64)
-    columns = np.ascontiguousarray(packed.T)  # one contiguous row per byte column
-    for byte in range(packed.shape[1]):
-        column = columns[byte]
-        if not column.any():
-            continue
-        for bit in range(8):
-            counts[8 * byte + bit] = np.count_nonzero(column & np.uint8(1 << bit))
+    packed = np.ascontiguousarray(packed, dtype=np.uint8)
+    if not packed.any():  # the undecided table of an exact engine
+        return np.zeros(S, dtype=np.int64)
+    words = _as_words(packed)
+    counts = bit_counts_bytes(packed) if words is None else bit_counts_words(words)
     return counts[:S]
+
+
+def _mirror_differences(packed: np.ndarray, S: int) -> np.ndarray:
+    """Shape (S,) bool: bit column k of ``packed`` differs from bit column S-1-k in some row."""
+    from rpmap.areas_kernels import mirror_differences_bytes, mirror_differences_words
+
+    packed = np.ascontiguousarray(packed, dtype=np.uint8)
+    words = _as_words(packed)
+    if words is None or 64 * words.shape[1] != S:
+        return mirror_differences_bytes(packed, S)
+    acc = mirror_differences_words(words)
+    return np.unpackbits(acc.view(np.uint8), bitorder="little").astype(bool)
 
 
 # Datasets counted in poses; every other dataset without a unit is dimensionless ("1").
@@ -617,7 +816,9 @@ def _header_from_attrs(f, where: str) -> MapHeader:
             axes=_read_grid(f, where),
             command=attr_text(a["command"]),
             rpmap_version=attr_text(a["rpmap_version"]),
-            capacity=json.loads(attr_text(a["capacity"])) if attr_text(a.get("capacity", "")) else None,
+            capacity=json.loads(attr_text(a["capacity"]))
+            if attr_text(a.get("capacity", ""))
+            else None,
         )
     except (KeyError, ValueError, TypeError) as e:
         raise ResultFileError(f"{where}: damaged or foreign map file ({e})") from e
@@ -695,9 +896,9 @@ def resume_map(out_path: str | os.PathLike, header: MapHeader) -> MapWriter:
             f"{work}: damaged work file ({e}); delete it and run without --resume"
         ) from e
     try:
-        if attr_text(f.attrs.get("format", "")) != FORMAT or int(f.attrs.get("format_version", -1)) != (
-            FORMAT_VERSION
-        ):
+        if attr_text(f.attrs.get("format", "")) != FORMAT or int(
+            f.attrs.get("format_version", -1)
+        ) != (FORMAT_VERSION):
             raise ResultFileError(f"{work}: not an rpmap-areas work file")
         stored = _header_from_attrs(f, str(work))
         diffs = _header_differences(stored, header)
@@ -756,13 +957,38 @@ class MapFile:
     n_tested: int
     attrs: dict[str, Any]
     robot_yaml: str
-    good_bits: np.ndarray  # (P, ceil(S/8)) uint8, little bit order
-    undecided_bits: np.ndarray
     area_signs: np.ndarray  # (K,) sign indices with labels
+    # the bit tables are read on first use: a summary of a 10⁶-pose map needs none of their 64 MB
+    _bits: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     @property
     def n_signs(self) -> int:
         return 2**self.n
+
+    def _bit_table(self, name: str) -> np.ndarray:
+        if name not in self._bits:
+            import h5py
+
+            want = (math.prod(self.shape), -(-self.n_signs // 8))
+            try:
+                with h5py.File(self.path, "r") as f:
+                    table = np.asarray(f[name][()], dtype=np.uint8)
+            except (OSError, KeyError) as e:
+                raise ResultFileError(f"{self.path}: cannot read {name} ({e})") from e
+            if table.shape != want:
+                raise ResultFileError(f"{self.path}: {name} has shape {table.shape}, expected {want}")
+            self._bits[name] = table
+        return self._bits[name]
+
+    @property
+    def good_bits(self) -> np.ndarray:
+        """(P, ceil(S/8)) uint8, bit order "little": bit k of row p is sign vector k at pose p."""
+        return self._bit_table("result/good")
+
+    @property
+    def undecided_bits(self) -> np.ndarray:
+        """(P, ceil(S/8)) uint8 like :attr:`good_bits`: the undecided tests."""
+        return self._bit_table("result/undecided")
 
     def _column(self, packed: np.ndarray, k: int) -> np.ndarray:
         if not 0 <= int(k) < self.n_signs:
@@ -854,17 +1080,15 @@ def read_map(path: str | os.PathLike) -> MapFile:
             reachable = np.asarray(f["poses/reachable"][()], dtype=bool)
             singular = np.asarray(f["poses/singular"][()], dtype=bool)
             conditioning = np.asarray(f["poses/conditioning"][()], dtype=float)
-            good_bits = np.asarray(f["result/good"][()], dtype=np.uint8)
-            undecided_bits = np.asarray(f["result/undecided"][()], dtype=np.uint8)
-            for name, arr, want in (
-                ("poses/reachable", reachable, shape),
-                ("poses/singular", singular, shape),
-                ("poses/conditioning", conditioning, shape),
-                ("result/good", good_bits, (P, B)),
-                ("result/undecided", undecided_bits, (P, B)),
+            for name, have, want in (
+                ("poses/reachable", reachable.shape, shape),
+                ("poses/singular", singular.shape, shape),
+                ("poses/conditioning", conditioning.shape, shape),
+                ("result/good", f["result/good"].shape, (P, B)),  # read when first used
+                ("result/undecided", f["result/undecided"].shape, (P, B)),
             ):
-                if arr.shape != want:
-                    raise ResultFileError(f"{path}: {name} has shape {arr.shape}, expected {want}")
+                if tuple(have) != want:
+                    raise ResultFileError(f"{path}: {name} has shape {have}, expected {want}")
             strings = tuple(attr_text(s) for s in f["signs/strings"][()])
             summ = f["summary"]
             attrs = {k: _plain(v) for k, v in f.attrs.items()}
@@ -889,8 +1113,6 @@ def read_map(path: str | os.PathLike) -> MapFile:
                 n_tested=int(summ.attrs["n_tested"]),
                 attrs=attrs,
                 robot_yaml=attr_text(f.attrs["robot_yaml"]),
-                good_bits=good_bits,
-                undecided_bits=undecided_bits,
                 area_signs=np.asarray(f["areas/sign_index"][()], dtype=np.int64),
             )
             if len(strings) != S or mf.coverage.shape != (S,):

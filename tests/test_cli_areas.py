@@ -120,22 +120,22 @@ def test_interrupt_then_resume_via_cli(small_map, tmp_path, monkeypatch):
 
     import rpmap.batch
 
-    real = rpmap.batch._default_evaluate
+    real = rpmap.batch.CompiledEvaluate.__call__
     calls = []
 
-    def interrupted(robot, poses):
+    def interrupted(self, robot, poses):
         calls.append(len(poses))
         if len(calls) > 3:
             raise KeyboardInterrupt
-        return real(robot, poses)
+        return real(self, robot, poses)
 
-    monkeypatch.setattr(rpmap.batch, "_default_evaluate", interrupted)
+    monkeypatch.setattr(rpmap.batch.CompiledEvaluate, "__call__", interrupted)
     result = invoke([*args, "-j", "1"])  # -j 1 runs in this process, so the patch applies
     assert result.exit_code == 130 and "--resume" in result.output
     assert partial_path(again).exists() and not again.exists()
     result = invoke(["compare", out, again])
     assert result.exit_code == 2 and "not completed" in result.output
-    monkeypatch.setattr(rpmap.batch, "_default_evaluate", real)
+    monkeypatch.setattr(rpmap.batch.CompiledEvaluate, "__call__", real)
     result = invoke(["areas", PLANAR_4RR, *SMALL, "-q", "-j", "2", "-o", again, "--resume"])
     assert result.exit_code == 0, result.output
     assert not partial_path(again).exists()

@@ -455,9 +455,11 @@ def test_enumeration_qp_equals_the_qp_solvers(seed, shape, bounded):
         # the solvers stop at their own tolerance (~1e-6 relative, before polishing)
         scale = 1 + np.max(np.abs(slow.T[ok]), initial=0.0)
         np.testing.assert_allclose(fast.T[ok], slow.T[ok], rtol=0, atol=5e-5 * scale)
-        # the enumeration is the exact optimum: never a larger objective than the solvers'
+        # the enumeration is the exact optimum: never a larger objective than the solvers', up
+        # to what a solver gains by violating its constraints within its tolerance (seed 3132:
+        # 5e-9 relative)
         e_fast, e_slow = np.sum(fast.T[ok] ** 2, axis=1), np.sum(slow.T[ok] ** 2, axis=1)
-        assert np.all(e_fast <= e_slow * (1 + 1e-9) + 1e-12)
+        assert np.all(e_fast <= e_slow * (1 + 1e-7) + 1e-12)
 
 
 def test_fast_paths_change_no_result(monkeypatch):

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import h5py
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rpmap.batch import evaluate_chunk, map_areas
 from rpmap.errors import ResultFileError
@@ -308,3 +310,125 @@ def test_wrapping_axis_stored_and_used_for_areas(tmp_path):
         assert mf.n_areas[k] == count
         merged += label_areas(mf.good(k), (False, False))[1] - count
     assert merged > 0  # some area does cross the seam
+
+
+# --------------------------------------------------------------------- finalize in slabs
+
+
+@pytest.mark.parametrize(
+    ("slab_poses", "bits_chunk_rows"),
+    [(23, 65536), (3 * 23, 50), (7 * 23, 64), (24 * 23, 1000)],  # 1, 3 (+ partial), 7, 24 rows
+)
+def test_finalize_in_slabs_gives_the_same_file(
+    reference, tmp_path, monkeypatch, slab_poses, bits_chunk_rows
+):
+    # slabs of whole x-rows (23 poses each), bit-table chunks straddling slab boundaries
+    import rpmap.storage
+
+    monkeypatch.setattr(rpmap.storage, "SLAB_POSES", slab_poses)
+    monkeypatch.setattr(rpmap.storage, "BITS_CHUNK_ROWS", bits_chunk_rows)
+    out = tmp_path / "slabs.areas.h5"
+    run(out)
+    assert_same_file(out, reference)
+
+
+def test_finalize_reads_the_work_file_in_bounded_slabs(tmp_path, monkeypatch):
+    import rpmap.storage
+
+    monkeypatch.setattr(rpmap.storage, "SLAB_POSES", 2 * 23)
+    reads = []
+    read_bits = rpmap.storage._read_bits
+
+    def recording(ds, start, stop):
+        reads.append(stop - start)
+        return read_bits(ds, start, stop)
+
+    monkeypatch.setattr(rpmap.storage, "_read_bits", recording)
+    run(tmp_path / "bounded.areas.h5")
+    assert reads and max(reads) <= 2 * 23
+
+
+def rebuild_work_file(final_path, out_path):
+    """A work file OUT.partial holding the per-pose results of a finished map (all chunks done)."""
+    from rpmap.storage import ChunkResult, _header_from_attrs, create_map
+
+    with h5py.File(final_path, "r") as f:
+        header = _header_from_attrs(f, str(final_path))
+        flat = {
+            k: f[f"poses/{k}"][()].reshape(-1) for k in ("reachable", "singular", "conditioning")
+        }
+        good, undecided = f["result/good"][()], f["result/undecided"][()]
+    writer = create_map(out_path, header)
+    c = header.chunk_size
+    writer.write_chunks(
+        [
+            ChunkResult(
+                index=i,
+                reachable=flat["reachable"][i * c : (i + 1) * c],
+                conditioning=flat["conditioning"][i * c : (i + 1) * c],
+                singular=flat["singular"][i * c : (i + 1) * c],
+                good=good[i * c : (i + 1) * c],
+                undecided=undecided[i * c : (i + 1) * c],
+            )
+            for i in range(header.n_chunks)
+        ]
+    )
+    return writer
+
+
+@pytest.mark.parametrize("n_threads", [1, 2, 5])
+def test_finalize_threads_do_not_change_the_file(reference, tmp_path, monkeypatch, n_threads):
+    import rpmap.storage
+
+    monkeypatch.setattr(rpmap.storage, "SLAB_POSES", 4 * 23)
+    out = tmp_path / "threads.areas.h5"
+    rebuild_work_file(reference, out).finalize(n_threads=n_threads)
+    assert not partial_path(out).exists()
+    assert_same_file(out, reference)
+
+
+@pytest.mark.parametrize("slab_poses", [15, 2 * 15, 5 * 15, 10**6])
+def test_first_axis_wrapping_in_slabs_equals_whole_grid_labels(tmp_path, monkeypatch, slab_poses):
+    # the wrapping axis first: areas join across slab boundaries and across the seam of axis 0
+    import rpmap.storage
+    from rpmap.areas import area_sizes, label_areas
+
+    monkeypatch.setattr(rpmap.storage, "SLAB_POSES", slab_poses)
+    turn = make_axis("y", np.radians(np.linspace(-180, 180, 37)), True)
+    x = make_axis("x", np.linspace(0.0, 1.0, 15), False)
+
+    def swapped(robot, poses):
+        return periodic_kinematics(robot, poses[:, ::-1])
+
+    mf = run(tmp_path / "wrap-first.areas.h5", axes=(turn, x), evaluate=swapped, n_jobs=2)
+    assert mf.wraps == (True, False)
+    merged = 0
+    table = mf.area_table()
+    for k in range(8):
+        labels, count = label_areas(mf.good(k), (True, False))
+        np.testing.assert_array_equal(mf.labels(k), labels)
+        assert mf.n_areas[k] == count
+        np.testing.assert_array_equal(
+            table["size"][table["sign_index"] == k], area_sizes(labels, count)
+        )
+        merged += label_areas(mf.good(k), (False, False))[1] - count
+    assert merged > 0  # some area does cross the seam of the first axis
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.integers(1, 9), st.integers(0, 300), st.integers(0, 2**31 - 1), st.booleans())
+def test_bit_counts_and_mirror_differences(n, P, seed, symmetric):
+    # oracle: the unpacked bit table (P, S), counted and compared column by column
+    from rpmap.storage import _bit_counts, _mirror_differences
+
+    S = 2**n
+    rng = np.random.default_rng(seed)
+    bits = rng.random((P, S)) < rng.random()
+    if symmetric:  # s and -s equal except in a few columns
+        bits[:, S // 2 :] = bits[:, : S // 2][:, ::-1]
+        if P:
+            bits[rng.integers(0, P, 2), rng.integers(0, S, 2)] ^= True
+    packed = np.packbits(bits, axis=1, bitorder="little")
+    np.testing.assert_array_equal(_bit_counts(packed, S), bits.sum(axis=0))
+    expected = (bits != bits[:, ::-1]).any(axis=0)
+    np.testing.assert_array_equal(_mirror_differences(packed, S), expected)

@@ -200,6 +200,13 @@ def summary_text(mf, limit: int = 20) -> str:
     help="Run even when the estimated file size exceeds the free disk space, or the qp/lp engine "
     "would take more than 24 h or more than 4096 solves per pose.",
 )
+@click.option(
+    "--numpy",
+    "numpy_only",
+    is_flag=True,
+    help="Run the pure-numpy reference code instead of the compiled (numba) kernels: the same "
+    "map, slower; for cross-checks.",
+)
 def areas(
     robot_file: str,
     engine: str,
@@ -219,6 +226,7 @@ def areas(
     ball: float,
     weights_text: str | None,
     force: bool,
+    numpy_only: bool,
 ) -> None:
     """Map the anti-backlash areas of ROBOT_FILE over its workspace grid.
 
@@ -284,6 +292,7 @@ def areas(
             capacity=capacity,
             backend=backend,
             scheduler=scheduler,
+            compiled=not numpy_only,
         )
     except KeyboardInterrupt:
         click.echo(

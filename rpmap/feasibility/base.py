@@ -11,6 +11,7 @@ engines decide the canonical half (indices k < 2**(n-1), drive 0 '+') and mirror
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -37,21 +38,32 @@ MAX_FORCE_RATIO = 1e6
 VERIFY_RTOL = 1e-4
 
 
-def verify_point(A: FloatArray, T: FloatArray | None, lo: FloatArray, hi: FloatArray) -> bool:
+def verify_point(
+    A: FloatArray, T: FloatArray | None, lo: FloatArray, hi: FloatArray
+) -> bool | BoolArray:
     """True when T (n,) satisfies A T = 0 and lo <= T <= hi within ``VERIFY_RTOL``.
 
     Parameters
     ----------
     A
-        Shape (m, n): equality matrix J⁺ᵀ D(s) with unit rows (zero rows allowed).
+        Shape (m, n): equality matrix J⁺ᵀ D(s) with unit rows (zero rows allowed); or (K, m, n)
+        for K tests at once.
     T
-        Shape (n,) candidate forces (scaled like the bounds), or None.
+        Shape (n,) candidate forces (scaled like the bounds), or None; (K, n) with A (K, m, n),
+        rows with a non-finite entry (e.g. NaN for "no point") fail.
     lo, hi
-        Shape (n,): bounds, 0 < lo <= hi.
+        Shape (n,) (or broadcastable to (K, n)): bounds, 0 < lo <= hi.
+
+    Returns
+    -------
+    bool, or (K,) bool array for a batch
     """
     if T is None:
         return False
     T = np.asarray(T, dtype=np.float64)
+    A = np.asarray(A, dtype=np.float64)
+    if A.ndim == 3:
+        return _verify_points(A, T, lo, hi)
     if T.shape != lo.shape or not np.all(np.isfinite(T)):
         return False
     residual = np.max(np.abs(A @ T), initial=0.0)
@@ -59,6 +71,24 @@ def verify_point(A: FloatArray, T: FloatArray | None, lo: FloatArray, hi: FloatA
         residual <= VERIFY_RTOL * np.min(lo)
         and np.all(T >= lo * (1.0 - VERIFY_RTOL))
         and np.all(T <= hi * (1.0 + VERIFY_RTOL))
+    )
+
+
+def _verify_points(A: FloatArray, T: FloatArray, lo: FloatArray, hi: FloatArray) -> BoolArray:
+    """:func:`verify_point` of K tests: A (K, m, n), T (K, n) -> (K,) bool."""
+    K, _, n = A.shape
+    if T.shape != (K, n):
+        return np.zeros(K, dtype=bool)
+    lo = np.broadcast_to(lo, (K, n))
+    hi = np.broadcast_to(hi, (K, n))
+    finite = np.all(np.isfinite(T), axis=1)
+    T = np.where(finite[:, None], T, 0.0)
+    residual = np.max(np.abs(np.matmul(A, T[:, :, None])[:, :, 0]), axis=1, initial=0.0)
+    return (
+        finite
+        & (residual <= VERIFY_RTOL * np.min(lo, axis=1))
+        & np.all(T >= lo * (1.0 - VERIFY_RTOL), axis=1)
+        & np.all(T <= hi * (1.0 + VERIFY_RTOL), axis=1)
     )
 
 
@@ -90,11 +120,15 @@ def polish_point(
     -------
     numpy.ndarray or None
         Shape (n,): the polished point, or None when T is missing, not finite, or not strictly
-        positive after the projection.
+        positive after the projection. With A (K, m, n) and T (K, n): (K, n), NaN rows where a
+        single call would give None.
     """
     if T is None:
         return None
     T = np.asarray(T, dtype=np.float64)
+    A = np.asarray(A, dtype=np.float64)
+    if A.ndim == 3:
+        return _polish_points(A, T, lo, hi)
     if T.shape != lo.shape or not np.all(np.isfinite(T)):
         return None
     correction, *_ = np.linalg.lstsq(A.T, T, rcond=None)  # A.T w ~ T: the row-space part of T
@@ -102,6 +136,29 @@ def polish_point(
     if not np.all(T > 0):
         return None
     return T * float(np.max(lo / T))
+
+
+def _polish_points(A: FloatArray, T: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """:func:`polish_point` of K tests: A (K, m, n), T (K, n) -> (K, n), NaN rows for None.
+
+    The row-space part of T is removed with the SVD of A and the cut-off of ``numpy.linalg.lstsq``
+    (``rcond=None``: singular values <= eps * max(m, n) * largest count as zero).
+    """
+    K, m, n = A.shape
+    out = np.full((K, n), np.nan)
+    if T.shape != (K, n) or K == 0:
+        return out
+    lo = np.broadcast_to(lo, (K, n))
+    finite = np.all(np.isfinite(T), axis=1)
+    T = np.where(finite[:, None], T, 0.0)
+    _, singular_values, Vt = np.linalg.svd(A, full_matrices=False)  # Vt (K, min(m, n), n)
+    cutoff = np.finfo(np.float64).eps * max(m, n) * singular_values[:, :1]
+    coefficients = np.matmul(Vt, T[:, :, None])[:, :, 0] * (singular_values > cutoff)
+    T = T - np.matmul(coefficients[:, None, :], Vt)[:, 0, :]
+    positive = finite & np.all(T > 0, axis=1)
+    ratio = np.max(lo[positive] / T[positive], axis=1)
+    out[positive] = T[positive] * ratio[:, None]
+    return out
 
 
 #: Relative rounding allowance of a Farkas certificate: each entry of c = Aᵀy is taken to be
@@ -113,7 +170,7 @@ FARKAS_RTOL = 1e-12
 
 def verify_infeasibility(
     A: FloatArray, y: FloatArray | None, lo: FloatArray, hi: FloatArray
-) -> bool:
+) -> bool | BoolArray:
     """True when y (m,) proves that no T has A T = 0 and lo <= T <= hi (Farkas' lemma).
 
     Every such T has c·T = yᵀ A T = 0 for c = Aᵀy; if c·T > 0 over the whole box, i.e.
@@ -128,15 +185,23 @@ def verify_infeasibility(
     Parameters
     ----------
     A
-        Shape (m, n): equality matrix J⁺ᵀ D(s) with unit rows.
+        Shape (m, n): equality matrix J⁺ᵀ D(s) with unit rows; or (K, m, n) for K tests at once.
     y
-        Shape (m,): candidate certificate (e.g. a solver's equality dual), or None.
+        Shape (m,): candidate certificate (e.g. a solver's equality dual), or None; (K, m) with
+        A (K, m, n), rows with a non-finite entry fail.
     lo, hi
-        Shape (n,): bounds, 0 < lo <= hi.
+        Shape (n,) (or broadcastable to (K, n)): bounds, 0 < lo <= hi.
+
+    Returns
+    -------
+    bool, or (K,) bool array for a batch
     """
     if y is None:
         return False
     y = np.asarray(y, dtype=np.float64)
+    A = np.asarray(A, dtype=np.float64)
+    if A.ndim == 3:
+        return _verify_certificates(A, y, lo, hi)
     if y.shape != (A.shape[0],) or not np.all(np.isfinite(y)):
         return False
     c = A.T @ y
@@ -148,6 +213,73 @@ def verify_infeasibility(
         if bottom > 0 and bottom > FARKAS_RTOL * float(np.sum(np.abs(terms))):
             return True
     return False
+
+
+def _verify_certificates(A: FloatArray, y: FloatArray, lo: FloatArray, hi: FloatArray) -> BoolArray:
+    """:func:`verify_infeasibility` of K tests: A (K, m, n), y (K, m) -> (K,) bool."""
+    K, m, n = A.shape
+    if y.shape != (K, m):
+        return np.zeros(K, dtype=bool)
+    finite = np.all(np.isfinite(y), axis=1)
+    y = np.where(finite[:, None], y, 0.0)
+    c = np.matmul(y[:, None, :], A)[:, 0, :]  # (K, n): Aᵀy per test
+    rounding = FARKAS_RTOL * np.matmul(np.abs(y)[:, None, :], np.abs(A))[:, 0, :]
+    proved = np.zeros(K, dtype=bool)
+    for direction in (c, -c):
+        worst = direction - rounding
+        terms = np.minimum(worst * lo, worst * hi)
+        bottom = np.sum(terms, axis=1)
+        proved |= (bottom > 0) & (bottom > FARKAS_RTOL * np.sum(np.abs(terms), axis=1))
+    return proved & finite
+
+
+#: Outcome codes of one (pose, sign vector) test.
+GOOD, NOT_GOOD, UNDECIDED = 1, 0, -1
+
+
+def classify_solutions(
+    A: FloatArray,
+    T: FloatArray,
+    y: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    certify: Callable[..., bool | BoolArray] = verify_infeasibility,
+) -> np.ndarray:
+    """Outcome of K solved tests, each proved by us, never taken on the solver's word.
+
+    Per test: the certificate first (exact; ``certify``, :func:`verify_infeasibility` by default,
+    called once on the whole batch) -> NOT_GOOD; else the point as returned, or polished
+    (:func:`polish_point`), verified by :func:`verify_point` -> GOOD; else UNDECIDED.
+
+    Parameters
+    ----------
+    A
+        Shape (K, m, n): equality matrices J⁺ᵀ D(s) with unit rows.
+    T
+        Shape (K, n): the solvers' points (NaN rows: none).
+    y
+        Shape (K, m): the solvers' equality duals (NaN rows: none).
+    lo, hi
+        Shape (n,): scaled bounds.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (K,) int8: GOOD, NOT_GOOD or UNDECIDED.
+    """
+    K = A.shape[0]
+    outcome = np.full(K, UNDECIDED, dtype=np.int8)
+    certified = np.broadcast_to(np.asarray(certify(A, y, lo, hi), dtype=bool), (K,))
+    outcome[certified] = NOT_GOOD
+    rest = np.flatnonzero(~certified)
+    if rest.size:
+        good = verify_point(A[rest], T[rest], lo, hi)
+        unproved = rest[~good]
+        if unproved.size:
+            polished = polish_point(A[unproved], T[unproved], lo, hi)
+            good[~good] = verify_point(A[unproved], polished, lo, hi)
+        outcome[rest[good]] = GOOD
+    return outcome
 
 
 @dataclass(frozen=True)
@@ -328,6 +460,84 @@ def normalised_equality_rows(J: FloatArray) -> FloatArray:
 Attempt = Callable[[FloatArray, FloatArray, FloatArray], tuple[int, bool]]
 
 
+@functools.cache
+def canonical_signs(n: int) -> FloatArray:
+    """Shape (2**(n−1), n) float, read-only: the canonical sign vectors (drive 0 '+')."""
+    from rpmap.signs import sign_matrix
+
+    signs = sign_matrix(n)[: 2 ** (n - 1)].astype(np.float64)
+    signs.setflags(write=False)
+    return signs
+
+
+@dataclass(frozen=True)
+class ScaledTests:
+    """The tests of a batch of poses in the solvers' scaling (see the engines' docstrings).
+
+    Attributes
+    ----------
+    A
+        Shape (P, m, n): J⁺ᵀ with unit rows; the test of canonical sign k is ``A[p] * signs[k]``.
+    signs
+        Shape (2**(n−1), n) float: the canonical sign vectors (drive 0 '+'), in index order.
+    lo, hi
+        Shape (n,): T_min and T_max_eff divided by ``max(T_max_eff)`` (forces <= 1: solver
+        tolerances become meaningful).
+    """
+
+    A: FloatArray
+    signs: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+
+    @classmethod
+    def build(cls, jacobians: npt.ArrayLike, bounds: DriveBounds) -> ScaledTests:
+        """Check ``jacobians`` (P, n, m) and scale the tests (raises PoseError, see
+        :func:`check_jacobians`)."""
+        J = check_jacobians(jacobians, bounds)
+        scale = float(np.max(bounds.T_max_eff))
+        return cls(
+            normalised_equality_rows(J),
+            canonical_signs(J.shape[1]),
+            bounds.T_min / scale,
+            bounds.T_max_eff / scale,
+        )
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(P, 2**(n−1)): poses and canonical sign vectors."""
+        return self.A.shape[0], self.signs.shape[0]
+
+
+def retry_each_undecided(
+    tests: ScaledTests, outcome: np.ndarray, attempts: Sequence[Attempt]
+) -> tuple[int, int]:
+    """Run ``attempts`` in turn on every test with ``outcome == UNDECIDED``, in place.
+
+    Parameters
+    ----------
+    outcome
+        Shape (P, 2**(n−1)) int8, updated in place (still UNDECIDED when every attempt failed).
+
+    Returns
+    -------
+    n_solves, n_unconfirmed
+        Solver calls made, and how many of them claimed infeasibility without a certificate.
+    """
+    n_solves = n_unconfirmed = 0
+    for p, k in zip(*np.nonzero(outcome == UNDECIDED), strict=True):
+        A = tests.A[p] * tests.signs[k]
+        result = UNDECIDED
+        for attempt in attempts:
+            result, unconfirmed = attempt(A, tests.lo, tests.hi)
+            n_solves += 1
+            n_unconfirmed += bool(unconfirmed)
+            if result != UNDECIDED:
+                break
+        outcome[p, k] = result
+    return n_solves, n_unconfirmed
+
+
 def decide_each_sign(
     jacobians: npt.ArrayLike, bounds: DriveBounds, attempts: Sequence[Attempt]
 ) -> tuple[np.ndarray, int, int, int]:
@@ -339,25 +549,8 @@ def decide_each_sign(
     outcome : (P, 2**(n−1)) int8 — 1 good, 0 not good, −1 undecided after every attempt.
     n_solves, n_retries, n_unconfirmed : counts over all tests.
     """
-    J = check_jacobians(jacobians, bounds)
-    P, n, _ = J.shape
-    scale = float(np.max(bounds.T_max_eff))  # forces ≤ 1: solver tolerances become meaningful
-    lo, hi = bounds.T_min / scale, bounds.T_max_eff / scale
-    from rpmap.signs import sign_matrix
-
-    signs = sign_matrix(n)[: 2 ** (n - 1)].astype(np.float64)
-    A_all = normalised_equality_rows(J)
-    outcome = np.empty((P, signs.shape[0]), dtype=np.int8)
-    n_solves = n_retries = n_unconfirmed = 0
-    for p in range(P):
-        for k, s in enumerate(signs):
-            A = A_all[p] * s
-            for i, attempt in enumerate(attempts):
-                result, unconfirmed = attempt(A, lo, hi)
-                n_solves += 1
-                n_retries += i > 0
-                n_unconfirmed += bool(unconfirmed)
-                if result != -1:
-                    break
-            outcome[p, k] = result
+    tests = ScaledTests.build(jacobians, bounds)
+    outcome = np.full(tests.shape, UNDECIDED, dtype=np.int8)
+    n_solves, n_unconfirmed = retry_each_undecided(tests, outcome, attempts)
+    n_retries = n_solves - outcome.size
     return outcome, n_solves, n_retries, n_unconfirmed

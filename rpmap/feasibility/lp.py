@@ -1,4 +1,4 @@
-"""Anti-backlash test as one feasibility LP per pose and canonical sign vector (HiGHS via scipy).
+"""Anti-backlash test as one feasibility LP per pose and canonical sign vector (HiGHS).
 
 Problem (scaled by ``max(T_max_eff)`` so that every force is <= 1 and HiGHS's absolute tolerances
 are relative to the largest allowed force; equality rows normalised to unit length):
@@ -20,6 +20,14 @@ certificate is checked first: it is exact, a point only holds within ``VERIFY_RT
 - anything else (status 1 iteration limit, 4 numerical difficulties, neither proof) -> retried
   once with the other HiGHS method -> still not decided -> undecided.
 
+How it is solved: first through highspy directly, the sign vectors of one pose together as
+block-diagonal LPs (:class:`BlockLP`, ``LP_BLOCK_COLUMNS`` columns each: HiGHS's fixed cost per
+``run``, ~60 µs, is shared by 10-70 tests), every point and certificate verified afterwards in one
+numpy batch (``base.classify_solutions``). A block holds tests of one pose only and its model is
+passed anew, so an answer does not depend on the other poses of the call (nor on the number of
+workers). A test left open is solved alone by ``scipy.optimize.linprog`` with the same method,
+then with the retry method (the per-test path of earlier versions); still open -> undecided.
+
 Why the polish: HiGHS meets ``LP_FEASIBILITY_TOL`` in absolute terms on the scaled problem, but
 ``verify_point`` asks for an equality residual below ``VERIFY_RTOL * min(lo)``; with
 T_min / T_max = 5e-8 (crosshead) that is 5e-12, and HiGHS's optimal points (residual ~7e-11, or
@@ -39,13 +47,18 @@ import numpy as np
 from rpmap.errors import SolverError
 from rpmap.feasibility.base import (
     FARKAS_RTOL,
+    GOOD,
     MAX_FORCE_RATIO,
+    NOT_GOOD,
+    UNDECIDED,
     VERIFY_RTOL,
     DriveBounds,
     FeasibilityResult,
     FloatArray,
-    decide_each_sign,
+    ScaledTests,
+    classify_solutions,
     polish_point,
+    retry_each_undecided,
     verify_infeasibility,
     verify_point,
 )
@@ -56,7 +69,34 @@ LP_FEASIBILITY_TOL = 1e-10
 
 LP_METHODS = ("highs", "highs-ds", "highs-ipm")
 
-GOOD, NOT_GOOD, UNDECIDED = 1, 0, -1
+__all__ = ["GOOD", "NOT_GOOD", "UNDECIDED", "LPEngine", "BlockLP", "solve_lp_feasibility"]
+
+#: Columns (drives and elastic variables) of one block LP of :func:`solve_lp_block`: a pose's sign
+#: vectors are solved together, ``max(1, LP_BLOCK_COLUMNS // (n + 2m))`` per LP. Measured (HiGHS
+#: 1.13, dual simplex): one LP per test costs ~60 µs of fixed overhead per ``run``; blocks of
+#: ~500 columns cost 13-20 µs per test on the 3-4-drive robots and ~50 µs on the octapod, bigger
+#: blocks cost more (the simplex iterations grow faster than the blocks).
+LP_BLOCK_COLUMNS = 512
+
+#: Tests verified in one batch (bounds the (tests, m, n) arrays).
+VERIFY_BLOCK_TESTS = 4096
+
+#: HiGHS options of the block LPs (besides the tolerance): no presolve (nothing to remove), no
+#: scaling (rows are unit already, bounds <= 1; measured 20 % faster), silent.
+LP_BLOCK_OPTIONS = {"presolve": "off", "simplex_scale_strategy": 0, "output_flag": False}
+
+#: linprog option names and the HiGHS options they are (for ``LPEngine(options=...)``).
+LINPROG_TO_HIGHS = {
+    "maxiter": "simplex_iteration_limit",
+    "time_limit": "time_limit",
+    "disp": "output_flag",
+    "primal_feasibility_tolerance": "primal_feasibility_tolerance",
+    "dual_feasibility_tolerance": "dual_feasibility_tolerance",
+    "ipm_optimality_tolerance": "ipm_optimality_tolerance",
+}
+
+#: linprog method -> HiGHS ``solver`` option.
+HIGHS_SOLVER_OF_METHOD = {"highs": "choose", "highs-ds": "simplex", "highs-ipm": "ipm"}
 
 
 def solve_lp_feasibility(
@@ -99,15 +139,124 @@ def solve_lp_feasibility(
     return UNDECIDED
 
 
+class BlockLP:
+    """The phase-1 LPs of up to K tests of one pose as one block-diagonal LP, on one HiGHS.
+
+    Block i is the LP of the module docstring for A D(s_i) (with its own p, q columns): the
+    objective is the sum of the blocks' objectives, with no shared variable or row, so an optimum
+    of the whole is an optimum of every block, and block i's row duals are its Farkas certificate
+    when its part of the objective is positive. Nothing is trusted here: the caller verifies every
+    point and certificate. The model is passed anew (``clearSolver`` first) for every block, so a
+    block's result depends on its pose and sign vectors only, not on what was solved before.
+
+    Parameters
+    ----------
+    method
+        linprog method name ("highs", "highs-ds", "highs-ipm"): HiGHS's ``solver`` option.
+    options
+        linprog-style options (see ``LINPROG_TO_HIGHS``; other names are HiGHS options).
+    n, m
+        Drives and equality rows.
+    lo, hi
+        Shape (n,): scaled bounds.
+    """
+
+    def __init__(
+        self, method: str, options: Mapping, n: int, m: int, lo: FloatArray, hi: FloatArray
+    ) -> None:
+        import highspy
+
+        self.highs = highspy.Highs()
+        settings = {
+            **LP_BLOCK_OPTIONS,
+            "primal_feasibility_tolerance": LP_FEASIBILITY_TOL,
+            "solver": HIGHS_SOLVER_OF_METHOD[method],
+        }
+        for key, value in options.items():
+            if key == "presolve":
+                value = "on" if value else "off"
+            elif key == "maxiter":
+                settings["ipm_iteration_limit"] = int(value)
+            elif key == "disp":
+                value = bool(value)
+            settings[LINPROG_TO_HIGHS.get(key, key)] = value
+        for key, value in settings.items():
+            self.highs.setOptionValue(key, value)
+        self.highs.HandleKeyboardInterrupt = False
+        self.n, self.m, self.lo, self.hi = n, m, lo, hi
+        self._layouts: dict[int, tuple] = {}
+
+    def _layout(self, K: int) -> tuple:
+        """Index arrays, costs and bounds of a K-block LP (the same for every pose)."""
+        if K not in self._layouts:
+            import highspy
+
+            n, m = self.n, self.m
+            rows = np.concatenate([np.tile(np.arange(m), n), np.arange(m), np.arange(m)])
+            rows = (rows[None, :] + m * np.arange(K)[:, None]).reshape(-1).astype(np.int32)
+            per_column = np.r_[np.full(n, m), np.ones(2 * m, dtype=np.int64)]
+            starts = np.r_[0, np.cumsum(np.tile(per_column, K))].astype(np.int32)
+            cost = np.tile(np.r_[np.zeros(n), np.ones(2 * m)], K)
+            lower = np.tile(np.r_[self.lo, np.zeros(2 * m)], K)
+            upper = np.tile(np.r_[self.hi, np.full(2 * m, highspy.kHighsInf)], K)
+            elastic = np.tile(np.r_[np.ones(m), -np.ones(m)], (K, 1))
+            self._layouts[K] = (rows, starts, cost, lower, upper, elastic, np.zeros(K * m))
+        return self._layouts[K]
+
+    def solve(self, A: FloatArray, signs: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Points (K, n) and row duals (K, m) of the tests A D(signs[i]); NaN where HiGHS gave
+        no valid solution.
+
+        Parameters
+        ----------
+        A
+            Shape (m, n): J⁺ᵀ with unit rows.
+        signs
+            Shape (K, n): the sign vectors of the blocks.
+        """
+        import highspy
+
+        K, n = signs.shape
+        m = self.m
+        rows, starts, cost, lower, upper, elastic, zeros = self._layout(K)
+        drive = (A.T[None, :, :] * signs[:, :, None]).reshape(K, n * m)  # columns of A D(s)
+        lp = highspy.HighsLp()
+        lp.num_col_ = K * (n + 2 * m)
+        lp.num_row_ = K * m
+        lp.col_cost_ = cost
+        lp.col_lower_ = lower
+        lp.col_upper_ = upper
+        lp.row_lower_ = zeros
+        lp.row_upper_ = zeros
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+        lp.a_matrix_.start_ = starts
+        lp.a_matrix_.index_ = rows
+        lp.a_matrix_.value_ = np.concatenate([drive, elastic], axis=1).reshape(-1)
+        T = np.full((K, n), np.nan)
+        y = np.full((K, m), np.nan)
+        self.highs.clearSolver()
+        if self.highs.passModel(lp) == highspy.HighsStatus.kError:
+            return T, y
+        self.highs.run()
+        solution = self.highs.getSolution()
+        if solution.value_valid:
+            T = np.asarray(solution.col_value).reshape(K, n + 2 * m)[:, :n]
+        if solution.dual_valid:
+            y = np.asarray(solution.row_dual).reshape(K, m)
+        return T, y
+
+
 class LPEngine:
     """Feasibility LP per pose and canonical sign vector, with one retry by another method.
 
     Parameters
     ----------
     solver
-        linprog method of the first attempt: "highs" (default), "highs-ds" or "highs-ipm".
+        Method of the first attempt (linprog's names): "highs" (default: HiGHS chooses, dual
+        simplex here), "highs-ds" or "highs-ipm".
     options
-        linprog options of the first attempt (e.g. ``{"maxiter": 1}`` in tests).
+        Options of the first attempt, linprog names (e.g. ``{"maxiter": 1}`` in tests; mapped to
+        HiGHS's by ``LINPROG_TO_HIGHS`` for the block LPs, other names passed to HiGHS as is).
     retry_method
         Method of the retry; default "highs-ipm", or "highs-ds" when the first is "highs-ipm".
     retry_options
@@ -134,6 +283,12 @@ class LPEngine:
             raise SolverError(f"engine 'lp': unknown retry method {self.retry_method!r}")
         self.options = dict(options or {})
         self.retry_options = dict(retry_options or {})
+        self._block_lps: dict = {}  # HiGHS instances by (n, m, bounds): not pickled
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["_block_lps"] = {}
+        return state
 
     @property
     def solver(self) -> str:
@@ -160,6 +315,37 @@ class LPEngine:
         bounds
             Drive bounds T_min, T_max (n,).
         """
+        tests = ScaledTests.build(jacobians, bounds)
+        P, S = tests.shape
+        n, m = tests.signs.shape[1], tests.A.shape[1]
+        per_lp = max(1, LP_BLOCK_COLUMNS // (n + 2 * m))
+        key = (n, m, tests.lo.tobytes(), tests.hi.tobytes())
+        lp = self._block_lps.get(key)
+        if lp is None:
+            self._block_lps.clear()
+            lp = self._block_lps[key] = BlockLP(self.method, self.options, n, m, tests.lo, tests.hi)
+        T = np.empty((P, S, n))
+        y = np.empty((P, S, m))
+        n_first = 0
+        for p in range(P):
+            for a in range(0, S, per_lp):  # blocks of one pose only (see BlockLP)
+                b = min(S, a + per_lp)
+                T[p, a:b], y[p, a:b] = lp.solve(tests.A[p], tests.signs[a:b])
+                n_first += 1
+        outcome = np.empty((P, S), dtype=np.int8)
+        per_batch = max(1, VERIFY_BLOCK_TESTS // S)
+        for a in range(0, P, per_batch):
+            b = min(P, a + per_batch)
+            A = (tests.A[a:b, None, :, :] * tests.signs[None, :, None, :]).reshape(-1, m, n)
+            outcome[a:b] = classify_solutions(
+                A,
+                T[a:b].reshape(-1, n),
+                y[a:b].reshape(-1, m),
+                tests.lo,
+                tests.hi,
+                verify_infeasibility,
+            ).reshape(b - a, S)
+        # a test left open: the same method alone, then the retry method (linprog, per test)
         attempts = [
             lambda A, lo, hi: (solve_lp_feasibility(A, lo, hi, self.method, self.options), False),
             lambda A, lo, hi: (
@@ -167,12 +353,12 @@ class LPEngine:
                 False,
             ),
         ]
-        outcome, n_solves, n_retries, _ = decide_each_sign(jacobians, bounds, attempts)
+        n_retries, _ = retry_each_undecided(tests, outcome, attempts)
         return FeasibilityResult.from_canonical(
             outcome == GOOD,
             outcome == UNDECIDED,
             engine=self.name,
             solver=self.method,
-            n_solves=n_solves,
+            n_solves=n_first + n_retries,
             n_retries=n_retries,
         )

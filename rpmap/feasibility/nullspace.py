@@ -401,12 +401,17 @@ class NullspaceEngine:
         ``"fast"`` (default): SVD-free bases, closed form (r = 1) and chambers (r = 2), the vertex
         method where those cannot decide; ``"vertices"``: the vertex method everywhere (the
         reference the fast method is tested against). Both are exact and give the same answers.
+    compiled
+        Let :meth:`test_packed` use the numba kernel of the fast method
+        (:mod:`rpmap.feasibility._kernels`); False: the numpy code only (the tested reference).
     """
 
     name = "nullspace"
     solver = ""
 
-    def __init__(self, solver: str | None = None, method: str = "fast") -> None:
+    def __init__(
+        self, solver: str | None = None, method: str = "fast", compiled: bool = True
+    ) -> None:
         if solver is not None:
             raise SolverError(
                 f"engine 'nullspace' uses no solver, got solver={solver!r}; "
@@ -415,6 +420,7 @@ class NullspaceEngine:
         if method not in METHODS:
             raise SolverError(f"nullspace engine: method must be one of {METHODS}, got {method!r}")
         self.method = method
+        self.compiled = compiled
 
     @property
     def tolerances(self) -> dict[str, float]:
@@ -469,6 +475,41 @@ class NullspaceEngine:
         ranks[m] = ranks.get(m, 0) + (P - int(slow.size))  # the fast bases proved rank m
         ranks = {k: c for k, c in sorted(ranks.items()) if c}
         return half, {"poses_by_rank": ranks, "poses_by_method": counts}
+
+    def uses_kernel(self, n: int, m: int) -> bool:
+        """Whether :meth:`test_packed` runs the compiled kernel for n drives and m coordinates."""
+        return self.compiled and self.method == "fast" and 1 <= n - m <= 2
+
+    def test_packed(self, jacobians: FloatArray, bounds: DriveBounds) -> np.ndarray:
+        """The whole good table, bit-packed: (P, ceil(2**n / 8)) uint8, bit order "little"
+        (bit k of the row is sign vector k); the same answers as :meth:`test`.
+
+        With the compiled kernel (:meth:`uses_kernel`) the fast method runs per pose in numba and
+        only the poses it leaves undecided go through :meth:`test_canonical`.
+        """
+        J = check_jacobians(jacobians, bounds)
+        P, n, m = J.shape
+        S = 2**n
+        if not self.uses_kernel(n, m):
+            half, _ = self.test_canonical(J, bounds)
+            return np.packbits(np.concatenate([half, half[:, ::-1]], axis=1), axis=-1,
+                               bitorder="little")
+        from rpmap.feasibility._kernels import nullspace_kernel
+
+        scale = float(np.max(bounds.T_max_eff))
+        bits = np.zeros((P, -(-S // 8)), dtype=np.uint8)
+        fallback = np.zeros(P, dtype=np.bool_)
+        nullspace_kernel(
+            np.ascontiguousarray(J), np.asarray(bounds.T_min / scale, dtype=np.float64),
+            np.asarray(bounds.T_max_eff / scale, dtype=np.float64), BOX_RTOL, FAST_SIGMA_MIN,
+            QUICK_PROBE_WIDTH, MIN_PROBE_WIDTH, ANGLE_EPS, bits, fallback,
+        )
+        slow = np.flatnonzero(fallback)
+        if slow.size:
+            half, _ = self.test_canonical(J[slow], bounds)
+            bits[slow] = np.packbits(np.concatenate([half, half[:, ::-1]], axis=1), axis=-1,
+                                     bitorder="little")
+        return bits
 
     def test(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:
         """Decide every sign vector at every pose.

@@ -25,6 +25,20 @@ Classification of one solve, both outcomes verified by us, never taken on the so
 The statuses read for the count: piqp ``PIQP_PRIMAL_INFEASIBLE``, osqp ``OSQP_PRIMAL_INFEASIBLE``,
 clarabel ``PrimalInfeasible``; qpsolvers does not expose the status of highs and daqp.
 
+The default solver, piqp, is called through its own API (``piqp.DenseSolver``), not qpsolvers:
+one solver workspace per call of :meth:`QPEngine.test`, set up once and then only updated
+(``update(A=J⁺ᵀD(s))``, the rest of the problem is the same for every test) and re-solved. Passing
+A with every update makes piqp rebuild its preconditioner, so each solve returns bit for bit what a
+fresh setup (and qpsolvers, which passes the same arrays) returns: the answers do not depend on
+which other tests share the workspace, hence not on the number of workers. The first pass runs at
+most ``PIQP_FIRST_PASS_MAX_ITER`` iterations: piqp does not detect the infeasibility of these
+problems and runs to its iteration limit (250), but its dual is a Farkas certificate after a few
+iterations, and a feasible test is solved in ~5-10. The points and certificates of all tests are
+then verified at once in numpy (``base.classify_solutions``, same rules as above). A test left
+open is solved again per test, by piqp with its full iteration budget, then by the fallback solver
+through qpsolvers; what is still open is undecided. A solver stopped early is therefore never
+read as "no": an iteration limit only costs a retry.
+
 History (why the polish and the per-entry Farkas rule): with T_min / T_max_eff far below the
 solvers' absolute tolerances the engine left correct answers undecided, and maps (which keep
 only the good bits) showed the good ones among them as "not good". Good sign vectors: the
@@ -45,17 +59,22 @@ import numpy as np
 from rpmap.errors import SolverError
 from rpmap.feasibility.base import (
     FARKAS_RTOL,
+    GOOD,
     MAX_FORCE_RATIO,
+    NOT_GOOD,
+    UNDECIDED,
     VERIFY_RTOL,
     DriveBounds,
     FeasibilityResult,
     FloatArray,
+    ScaledTests,
+    classify_solutions,
     decide_each_sign,
     polish_point,
+    retry_each_undecided,
     verify_infeasibility,
     verify_point,
 )
-from rpmap.feasibility.lp import GOOD, NOT_GOOD, UNDECIDED
 
 DEFAULT_QP_SOLVER = "piqp"
 
@@ -76,6 +95,15 @@ SOLVER_PACKAGES = {
 
 #: Seconds one HiGHS QP solve may take before it counts as undecided.
 HIGHS_TIME_LIMIT = 10.0
+
+#: Tests verified in one batch by the native piqp path (bounds the (tests, m, n) arrays).
+VERIFY_BLOCK_TESTS = 4096
+
+#: Iteration limit of piqp's first pass over the tests (piqp's own default, 250, applies to the
+#: per-test retry). Measured on the shipped robots: a feasible test takes ~5-10 iterations, and
+#: after 10-20 the dual of an infeasible one verifies as a Farkas certificate; what does not is
+#: retried.
+PIQP_FIRST_PASS_MAX_ITER = 20
 
 
 def _check_installed(solver: str) -> None:
@@ -155,6 +183,98 @@ def solve_qp_feasibility(
     return UNDECIDED, _status_says_infeasible(solver, solution)
 
 
+#: Status code recorded by :meth:`PiqpWorkspace.solve_all` for a solve that raised.
+PIQP_RAISED = -1000
+
+
+class PiqpWorkspace:
+    """One piqp.DenseSolver for every test with the same n, m, bounds and settings.
+
+    The problem is the one :func:`solve_qp_feasibility` gives piqp through qpsolvers (same arrays:
+    P = I, c = 0, A = J⁺ᵀD(s), b = 0, no inequality rows, box [lo, hi]); the solver is set up once
+    and then only ``update(A=...)``-ed. Passing A makes piqp redo its preconditioning, so every
+    solve returns bit for bit what a fresh setup returns (tests/test_solver_reuse.py checks it):
+    an answer depends on its test only, not on what the workspace solved before.
+
+    Parameters
+    ----------
+    n, m
+        Drives and equality rows.
+    lo, hi
+        Shape (n,): scaled bounds.
+    settings
+        piqp settings (attribute names of ``piqp.DenseSolver().settings``).
+    """
+
+    def __init__(self, n: int, m: int, lo: FloatArray, hi: FloatArray, settings: Mapping) -> None:
+        self.n, self.m, self.lo, self.hi = n, m, lo, hi
+        self.settings = dict(settings)
+        self._solver = None
+
+    def _fresh(self):
+        import piqp
+
+        solver = piqp.DenseSolver()
+        solver.settings.verbose = False
+        for key, value in self.settings.items():
+            setattr(solver.settings, key, value)
+        return solver
+
+    def solve_all(
+        self, A: FloatArray, signs: FloatArray
+    ) -> tuple[FloatArray, FloatArray, np.ndarray]:
+        """Solve the tests A[p] D(signs[k]) for every pose p and sign k; raw, not verified.
+
+        Parameters
+        ----------
+        A
+            Shape (P, m, n): J⁺ᵀ with unit rows.
+        signs
+            Shape (S, n): sign vectors.
+
+        Returns
+        -------
+        T, y, status
+            For the K = P * S tests in C order (pose-major): (K, n) points, (K, m) equality duals
+            (NaN rows where the solver raised), (K,) int piqp status codes (``PIQP_RAISED``
+            where it raised).
+        """
+        P, S = A.shape[0], signs.shape[0]
+        n, m = self.n, self.m
+        K = P * S
+        T = np.full((K, n), np.nan)
+        y = np.full((K, m), np.nan)
+        status = np.full(K, PIQP_RAISED, dtype=np.int64)
+        solver = self._solver
+        for i in range(K):
+            A_s = np.asfortranarray(A[i // S] * signs[i % S])
+            try:
+                if solver is None:
+                    solver = self._fresh()
+                    solver.setup(
+                        np.eye(n),
+                        np.zeros(n),
+                        A_s,
+                        np.zeros(m),
+                        np.zeros((0, n)),
+                        None,
+                        np.zeros(0),
+                        self.lo,
+                        self.hi,
+                    )
+                else:
+                    solver.update(A=A_s)
+                status[i] = int(solver.solve())
+            except (ValueError, RuntimeError):  # refused or failed: undecided, not "no"
+                solver = None
+                continue
+            result = solver.result
+            T[i] = result.x
+            y[i] = result.y
+        self._solver = solver
+        return T, y, status
+
+
 class QPEngine:
     """The thesis's minimum-norm QP per pose and canonical sign vector, via qpsolvers.
 
@@ -194,6 +314,12 @@ class QPEngine:
             # turns that into an undecided answer (then retried with the fallback solver).
             self.settings.setdefault("time_limit", HIGHS_TIME_LIMIT)
         self.fallback_settings = dict(fallback_settings or {})
+        self._workspaces: dict = {}  # piqp workspaces by (n, m, bounds, max_iter): not pickled
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["_workspaces"] = {}
+        return state
 
     @property
     def tolerances(self) -> dict[str, float]:
@@ -214,6 +340,8 @@ class QPEngine:
         bounds
             Drive bounds T_min, T_max (n,).
         """
+        if self.solver == "piqp":
+            return self._test_piqp(jacobians, bounds)
         attempts = [
             lambda A, lo, hi: solve_qp_feasibility(A, lo, hi, self.solver, self.settings),
             lambda A, lo, hi: solve_qp_feasibility(
@@ -221,6 +349,49 @@ class QPEngine:
             ),
         ]
         outcome, n_solves, n_retries, unconfirmed = decide_each_sign(jacobians, bounds, attempts)
+        return self._result(outcome, n_solves, n_retries, unconfirmed)
+
+    def _test_piqp(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:
+        """piqp through its own API: first pass with a reused workspace and a capped iteration
+        count, verified in one batch; per-test retries (see the module docstring)."""
+        import piqp
+
+        tests = ScaledTests.build(jacobians, bounds)
+        P, S = tests.shape
+        first = dict(self.settings)
+        full_budget = first.get("max_iter", piqp.DenseSolver().settings.max_iter)
+        first["max_iter"] = min(int(full_budget), PIQP_FIRST_PASS_MAX_ITER)
+        outcome = np.empty((P, S), dtype=np.int8)
+        n_unconfirmed = 0
+        n, m = tests.signs.shape[1], tests.A.shape[1]
+        key = (n, m, tests.lo.tobytes(), tests.hi.tobytes(), first["max_iter"])
+        workspace = self._workspaces.get(key)
+        if workspace is None:
+            self._workspaces.clear()
+            workspace = self._workspaces[key] = PiqpWorkspace(n, m, tests.lo, tests.hi, first)
+        # blocks of poses: the batched verification needs (tests, m, n) arrays
+        per_block = max(1, VERIFY_BLOCK_TESTS // S)
+        for a in range(0, P, per_block):
+            b = min(P, a + per_block)
+            T, y, status = workspace.solve_all(tests.A[a:b], tests.signs)
+            A = (tests.A[a:b, None, :, :] * tests.signs[None, :, None, :]).reshape(-1, m, n)
+            decided = classify_solutions(A, T, y, tests.lo, tests.hi, verify_infeasibility)
+            infeasible_claim = status == int(piqp.PIQP_PRIMAL_INFEASIBLE)
+            n_unconfirmed += int(np.count_nonzero((decided == UNDECIDED) & infeasible_claim))
+            outcome[a:b] = decided.reshape(b - a, S)
+        n_first = outcome.size
+        retries = []
+        if first["max_iter"] < full_budget:  # piqp again, full budget, a fresh workspace per test
+            retries.append(lambda A, lo, hi: solve_qp_feasibility(A, lo, hi, "piqp", self.settings))
+        retries.append(
+            lambda A, lo, hi: solve_qp_feasibility(A, lo, hi, self.fallback, self.fallback_settings)
+        )
+        n_retries, unconfirmed = retry_each_undecided(tests, outcome, retries)
+        return self._result(outcome, n_first + n_retries, n_retries, n_unconfirmed + unconfirmed)
+
+    def _result(
+        self, outcome: np.ndarray, n_solves: int, n_retries: int, unconfirmed: int
+    ) -> FeasibilityResult:
         return FeasibilityResult.from_canonical(
             outcome == GOOD,
             outcome == UNDECIDED,

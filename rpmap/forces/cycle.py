@@ -272,12 +272,19 @@ class _Ctx:
         }
 
 
+#: Largest magnitude of any number in a cycle file (SI units, degrees for angles): beyond it
+#: lies a unit error, and squares and products of such numbers overflow along the way.
+MAX_MAGNITUDE = 1e12
+
+
 def _number(ctx: _Ctx, value: Any, key: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ctx.fail(key, f"must be a number, got {value!r}")
     v = float(value)
     if not math.isfinite(v):
         raise ctx.fail(key, f"must be finite, got {value!r}")
+    if abs(v) > MAX_MAGNITUDE:
+        raise ctx.fail(key, f"must be within ±{MAX_MAGNITUDE:g} (SI units), got {v:g}")
     return v
 
 
@@ -610,6 +617,8 @@ def _parse_circle(ctx: _Ctx, top: Mapping[str, Any], load: Load) -> CycleDescrip
     points = spec["points"]
     if isinstance(points, bool) or not isinstance(points, int) or points < 1:
         raise ctx.fail(f"{key}.points", f"must be an integer ≥ 1, got {points!r}")
+    if points > MAX_SAMPLES:
+        raise ctx.fail(f"{key}.points", f"must be at most {MAX_SAMPLES}, got {points}")
     phase = math.radians(_number(ctx, spec.get("start_angle_deg", 0), f"{key}.start_angle_deg"))
     base = np.zeros(ctx.m)
     if "pose" in top:
