@@ -447,8 +447,8 @@ def run_cli(args: list[str], out: Path) -> dict:
 def section_scaling(quick: bool) -> str:
     """Wall time, peak memory and file size against the number of poses; per-pose cost against n."""
     sizes = [(10, 10, 10, 1, 1, 1), (10, 10, 10, 10, 1, 1), (10, 10, 10, 10, 10, 1)]
-    if not quick:
-        sizes.append((10,) * 6)
+    if not quick:  # beyond one finalize slab (2**20 poses) the peak memory must stay flat
+        sizes += [(10,) * 6, (20,) + (10,) * 5, (40,) + (10,) * 5]
     lines = [
         "| grid | poses | wall [s] | µs/pose | peak RSS [MB] | file [MB] |",
         "|---|---|---|---|---|---|",
@@ -467,10 +467,12 @@ def section_scaling(quick: bool) -> str:
         "Octapod, nullspace engine, `-j 2`, whole command (start-up, kinematics, engine, "
         "writing, labelling).",
         "",
-        "Per-pose cost of the nullspace engine against n (random J⁺, one process):",
+        "Per-pose cost of the nullspace engine against n (random J⁺, one process; the compiled "
+        "kernel covers r ≤ 2, r ≥ 3 runs the numpy vertex or facet method either way):",
         "",
-        "| n | m | r | µs/pose (fast) | sign vectors | ns per pose × sign vector |",
-        "|---|---|---|---|---|---|",
+        "| n | m | r | µs/pose (fast, compiled) | µs/pose (fast, numpy) | sign vectors | "
+        "ns per pose × sign vector (compiled) |",
+        "|---|---|---|---|---|---|---|",
     ]
     rng = np.random.default_rng(0)
     count = 2000 if quick else 10000
@@ -478,10 +480,13 @@ def section_scaling(quick: bool) -> str:
         J = rng.normal(size=(count, n, m))
         bounds = DriveBounds(np.full(n, 1e-6), np.full(n, np.inf))
         engine = NullspaceEngine()
-        t = best_of(lambda engine=engine, J=J, bounds=bounds: engine.test_canonical(J, bounds), 3)
+        engine.test_packed(J[:2], bounds)  # compile or load numba's cache outside the timing
+        t = best_of(lambda engine=engine, J=J, bounds=bounds: engine.test_packed(J, bounds), 3)
+        reference = NullspaceEngine(compiled=False)
+        t_np = best_of(lambda e=reference, J=J, bounds=bounds: e.test_packed(J, bounds), 3)
         lines.append(
-            f"| {n} | {m} | {n - m} | {1e6 * t / count:.2f} | {2**n} | "
-            f"{1e9 * t / count / 2**n:.1f} |"
+            f"| {n} | {m} | {n - m} | {1e6 * t / count:.2f} | {1e6 * t_np / count:.2f} | "
+            f"{2**n} | {1e9 * t / count / 2**n:.1f} |"
         )
     return "\n".join(lines)
 

@@ -142,3 +142,16 @@ def test_interrupt_then_resume_via_cli(small_map, tmp_path, monkeypatch):
     assert invoke(["compare", out, again]).exit_code == 0
     with h5py.File(again, "r") as f:
         assert f.attrs["chunk_size"] == 17  # taken from the work file
+
+
+def test_numpy_reference_gives_the_same_map(small_map, tmp_path):
+    """--numpy (the pure-numpy reference code) and the compiled kernels: the same map."""
+    out, output = small_map
+    reference = tmp_path / "numpy.areas.h5"
+    result = invoke(["areas", PLANAR_4RR, *SMALL, "-o", reference, "-q", "-j", "2", "--numpy"])
+    assert result.exit_code == 0, result.output
+    assert result.output == output  # the same summary table
+    assert invoke(["compare", out, reference]).exit_code == 0
+    a, b = read_map(out), read_map(reference)
+    assert np.array_equal(a.reachable, b.reachable) and np.array_equal(a.singular, b.singular)
+    assert np.allclose(a.conditioning, b.conditioning, rtol=1e-9, atol=0)

@@ -505,7 +505,8 @@ def test_a_map_that_would_not_fit_the_disk_is_refused_with_its_estimate(tmp_path
 
 def test_a_solver_run_of_days_is_refused_with_its_estimate(tmp_path):
     result = invoke(["areas", str(ROOT / "robots" / "octapod.yaml"), "--engine", "lp", "--grid",
-                     "x=-0.1:0.1:40", "--grid", "y=-0.1:0.1:40", "-q", "-o", tmp_path / "x.h5"])
+                     "x=-0.1:0.1:110", "--grid", "y=-0.1:0.1:110", "-j", "1", "-q",
+                     "-o", tmp_path / "x.h5"])
     assert_one_line_error(result)
     import re
 

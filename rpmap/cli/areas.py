@@ -16,8 +16,9 @@ ENGINE_NAMES = ("nullspace", "qp", "lp")
 #: Per-test (pose × canonical sign vector) times measured on the reference machine
 #: (benchmarks/RESULTS.md), rounded up; the nullspace engine's is per pose. They make estimates,
 #: not promises.
-SECONDS_PER_TEST = {"qp": 3e-4, "lp": 1.5e-3}
-SECONDS_PER_NULLSPACE_POSE = 2e-5
+SECONDS_PER_TEST = {"qp": 1e-4, "lp": 1.5e-4}
+#: Nullspace engine per pose with the compiled kernels (kinematics included), and with --numpy.
+SECONDS_PER_NULLSPACE_POSE = {True: 3e-6, False: 1.5e-5}
 #: A qp/lp run estimated longer than this is refused without --force.
 MAX_SOLVER_HOURS = 24.0
 #: qp/lp solve one problem per canonical sign vector: above this many per pose (n > 13) they are
@@ -25,10 +26,10 @@ MAX_SOLVER_HOURS = 24.0
 MAX_SOLVER_SIGNS = 4096
 
 
-def estimate_seconds(engine: str, n_poses: int, n: int, jobs: int) -> float:
+def estimate_seconds(engine: str, n_poses: int, n: int, jobs: int, compiled: bool = True) -> float:
     """Rough wall time of a map: every pose tested, 2**(n−1) tests per pose for qp/lp."""
     if engine == "nullspace":
-        per_pose = SECONDS_PER_NULLSPACE_POSE * max(1.0, 2 ** (n - 8))
+        per_pose = SECONDS_PER_NULLSPACE_POSE[compiled] * max(1.0, 2 ** (n - 8))
     else:
         per_pose = SECONDS_PER_TEST[engine] * 2 ** (n - 1)
     return n_poses * per_pose / max(1, jobs)
@@ -260,7 +261,9 @@ def areas(
     out = Path(output) if output else Path(f"{Path(robot_file).stem}.areas.h5")
     shape = grid_shape(axes)
     n_bytes = estimate_output_bytes(shape, robot.n)
-    seconds = estimate_seconds(engine, math.prod(shape), robot.n, _jobs_for(backend, jobs))
+    seconds = estimate_seconds(
+        engine, math.prod(shape), robot.n, _jobs_for(backend, jobs), compiled=not numpy_only
+    )
     check_resources(out, n_bytes, engine, robot.n, seconds, force)
     if not quiet:
         dims = " x ".join(f"{a.name} {a.values.size}{' (wraps)' if a.wraps else ''}" for a in axes)
