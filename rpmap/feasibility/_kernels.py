@@ -25,47 +25,54 @@ def _set_pair(bits, t, code, S):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _null_basis(Jt, n, m, r, sigma_min, LU, rhs, piv, N):
-    """Orthonormal null-space basis N (n, r) of Jtᵀ (J⁺ᵀ) by an LU solve; False if not proven."""
-    # B = first m columns of A = J⁺ᵀ, i.e. B[i, j] = J⁺[j, i]; rhs = [A[:, m:], I]
+def _small_inverse_basis(Jt, n, m, r, sigma_min, B, rhs, N):
+    """_null_basis for m <= 3: B⁻¹ = adj(B) / det(B) into rhs[:, r:], then B⁻¹C into rhs[:, :r]."""
     for i in range(m):
         for j in range(m):
-            LU[i, j] = Jt[j, i]
-        for j in range(r):
-            rhs[i, j] = Jt[m + j, i]
-        for j in range(m):
-            rhs[i, r + j] = 1.0 if i == j else 0.0
-    for k in range(m):  # LU with partial pivoting, applied to rhs as it goes
-        p = k
-        big = abs(LU[k, k])
-        for i in range(k + 1, m):
-            if abs(LU[i, k]) > big:
-                big = abs(LU[i, k])
-                p = i
-        if not big > 0.0:
+            B[i, j] = Jt[j, i]
+    if m == 1:
+        det = B[0, 0]
+        if not (det != 0.0 and math.isfinite(det)):
             return False
-        piv[k] = p
-        if p != k:
+        rhs[0, r] = 1.0 / det
+    elif m == 2:
+        det = B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]
+        if not (det != 0.0 and math.isfinite(det)):
+            return False
+        inv = 1.0 / det
+        rhs[0, r] = B[1, 1] * inv
+        rhs[0, r + 1] = -B[0, 1] * inv
+        rhs[1, r] = -B[1, 0] * inv
+        rhs[1, r + 1] = B[0, 0] * inv
+    else:
+        c00 = B[1, 1] * B[2, 2] - B[1, 2] * B[2, 1]
+        c01 = B[1, 2] * B[2, 0] - B[1, 0] * B[2, 2]
+        c02 = B[1, 0] * B[2, 1] - B[1, 1] * B[2, 0]
+        det = B[0, 0] * c00 + B[0, 1] * c01 + B[0, 2] * c02
+        if not (det != 0.0 and math.isfinite(det)):
+            return False
+        inv = 1.0 / det
+        rhs[0, r] = c00 * inv
+        rhs[1, r] = c01 * inv
+        rhs[2, r] = c02 * inv
+        rhs[0, r + 1] = (B[0, 2] * B[2, 1] - B[0, 1] * B[2, 2]) * inv
+        rhs[1, r + 1] = (B[0, 0] * B[2, 2] - B[0, 2] * B[2, 0]) * inv
+        rhs[2, r + 1] = (B[0, 1] * B[2, 0] - B[0, 0] * B[2, 1]) * inv
+        rhs[0, r + 2] = (B[0, 1] * B[1, 2] - B[0, 2] * B[1, 1]) * inv
+        rhs[1, r + 2] = (B[0, 2] * B[1, 0] - B[0, 0] * B[1, 2]) * inv
+        rhs[2, r + 2] = (B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]) * inv
+    for i in range(m):  # B⁻¹C, C[j, c] = A[j, m + c] = J⁺[m + c, j]
+        for c in range(r):
+            acc = 0.0
             for j in range(m):
-                LU[k, j], LU[p, j] = LU[p, j], LU[k, j]
-            for j in range(r + m):
-                rhs[k, j], rhs[p, j] = rhs[p, j], rhs[k, j]
-        inv_pivot = 1.0 / LU[k, k]  # as LAPACK's dgetf2: scale by the reciprocal pivot
-        for i in range(k + 1, m):
-            f = LU[i, k] * inv_pivot
-            LU[i, k] = f
-            for j in range(k + 1, m):
-                LU[i, j] -= f * LU[k, j]
-            for j in range(r + m):
-                rhs[i, j] -= f * rhs[k, j]
-    for i in range(m):
-        LU[i, i] = 1.0 / LU[i, i]  # the diagonal's reciprocals: one division per row, not per rhs
-    for j in range(r + m):  # back substitution: rhs <- B⁻¹ rhs
-        for i in range(m - 1, -1, -1):
-            acc = rhs[i, j]
-            for k in range(i + 1, m):
-                acc -= LU[i, k] * rhs[k, j]
-            rhs[i, j] = acc * LU[i, i]
+                acc += rhs[i, r + j] * Jt[m + c, j]
+            rhs[i, c] = acc
+    return _basis_from_solution(Jt, n, m, r, sigma_min, rhs, N)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _basis_from_solution(Jt, n, m, r, sigma_min, rhs, N):
+    """From rhs = B⁻¹[C, I]: the rank proof, then N = orthonormalised [-B⁻¹C; I]."""
     # rank proof for A with unit rows: ||B⁻¹ D||_F, D = the row norms of A (columns of J⁺)
     inv2 = 0.0
     for j in range(m):
@@ -104,6 +111,53 @@ def _null_basis(Jt, n, m, r, sigma_min, LU, rhs, piv, N):
         for i in range(n):
             N[i, 1] *= s
     return True
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _null_basis(Jt, n, m, r, sigma_min, LU, rhs, piv, N):
+    """Orthonormal null-space basis N (n, r) of Jtᵀ (J⁺ᵀ) by an LU solve; False if not proven."""
+    # B = first m columns of A = J⁺ᵀ, i.e. B[i, j] = J⁺[j, i]; rhs = [A[:, m:], I]
+    for i in range(m):
+        for j in range(m):
+            LU[i, j] = Jt[j, i]
+        for j in range(r):
+            rhs[i, j] = Jt[m + j, i]
+        for j in range(m):
+            rhs[i, r + j] = 1.0 if i == j else 0.0
+    if m <= 3:  # small B: its inverse from the adjugate, B⁻¹[C, I] directly (no pivoting loops)
+        return _small_inverse_basis(Jt, n, m, r, sigma_min, LU, rhs, N)
+    for k in range(m):  # LU with partial pivoting, applied to rhs as it goes
+        p = k
+        big = abs(LU[k, k])
+        for i in range(k + 1, m):
+            if abs(LU[i, k]) > big:
+                big = abs(LU[i, k])
+                p = i
+        if not big > 0.0:
+            return False
+        piv[k] = p
+        if p != k:
+            for j in range(m):
+                LU[k, j], LU[p, j] = LU[p, j], LU[k, j]
+            for j in range(r + m):
+                rhs[k, j], rhs[p, j] = rhs[p, j], rhs[k, j]
+        inv_pivot = 1.0 / LU[k, k]  # as LAPACK's dgetf2: scale by the reciprocal pivot
+        for i in range(k + 1, m):
+            f = LU[i, k] * inv_pivot
+            LU[i, k] = f
+            for j in range(k + 1, m):
+                LU[i, j] -= f * LU[k, j]
+            for j in range(r + m):
+                rhs[i, j] -= f * rhs[k, j]
+    for i in range(m):
+        LU[i, i] = 1.0 / LU[i, i]  # the diagonal's reciprocals: one division per row, not per rhs
+    for j in range(r + m):  # back substitution: rhs <- B⁻¹ rhs
+        for i in range(m - 1, -1, -1):
+            acc = rhs[i, j]
+            for k in range(i + 1, m):
+                acc -= LU[i, k] * rhs[k, j]
+            rhs[i, j] = acc * LU[i, i]
+    return _basis_from_solution(Jt, n, m, r, sigma_min, rhs, N)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
