@@ -117,6 +117,13 @@ def time_per_pose(engine, J: np.ndarray, bounds) -> tuple[list[float], np.ndarra
     return times, np.array(goods), np.array(undecided)
 
 
+def time_batched(engine, J: np.ndarray, bounds) -> tuple[float, np.ndarray, np.ndarray]:
+    """All poses in one engine call, as a map chunk is tested: wall time (s), good, undecided."""
+    start = time.perf_counter()
+    result = engine.test(J, bounds)
+    return time.perf_counter() - start, result.good, result.undecided
+
+
 def run_with_timeout(fn, args: tuple, timeout: float):
     """``fn(*args)`` in a forked child process; None when it has not returned within ``timeout``
     (some solvers never return on some problems; the child is then terminated)."""
@@ -149,8 +156,8 @@ def section_engines(quick: bool) -> str:
     solver_tests = 64 if quick else 512  # per solver and robot
     lines = [
         "| robot | n | m | engine | solver | poses | tests | median µs/test | µs/pose | "
-        "equal to nullspace | undecided | wrong |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "batched µs/test | equal to nullspace | undecided | wrong |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     speedups = []
     medians = {}
@@ -172,7 +179,7 @@ def section_engines(quick: bool) -> str:
         lines.append(
             f"| {robot.name} | {robot.n} | {robot.m} | nullspace | (fast, compiled) | {len(J)} | "
             f"{len(J) * half} | {1e6 * per_pose_fast / half:.4f} | {1e6 * per_pose_fast:.2f} "
-            f"| {'yes' if same_packed else 'NO'} | 0 | — |"
+            f"| — | {'yes' if same_packed else 'NO'} | 0 | — |"
         )
         numpy_fast = NullspaceEngine(compiled=False)
         t_np = best_of(
@@ -181,7 +188,7 @@ def section_engines(quick: bool) -> str:
         lines.append(
             f"| {robot.name} | {robot.n} | {robot.m} | nullspace | (fast, numpy) | {len(J)} | "
             f"{len(J) * half} | {1e6 * t_np / len(J) / half:.4f} | {1e6 * t_np / len(J):.2f} "
-            f"| {'yes' if np.array_equal(numpy_fast.test_packed(J, bounds), packed) else 'NO'} "
+            f"| — | {'yes' if np.array_equal(numpy_fast.test_packed(J, bounds), packed) else 'NO'} "
             "| 0 | — |"
         )
         ref = NullspaceEngine(method="vertices")
@@ -191,52 +198,68 @@ def section_engines(quick: bool) -> str:
         lines.append(
             f"| {robot.name} | {robot.n} | {robot.m} | nullspace | (vertices) | {len(Jr)} | "
             f"{len(Jr) * half} | {1e6 * t_ref / len(Jr) / half:.4f} | "
-            f"{1e6 * t_ref / len(Jr):.2f} | {'yes' if same else 'NO'} | 0 | — |"
+            f"{1e6 * t_ref / len(Jr):.2f} | — | {'yes' if same else 'NO'} | 0 | — |"
         )
         n_solver_poses = max(2, solver_tests // half)
         Js = J[:n_solver_poses]
         engines = [("lp", "highs", LPEngine())] + [
             ("qp", s, QPEngine(s)) for s in installed_qp_solvers()
         ]
-        best_qp = math.inf
+        best_qp = math.inf  # per pose, one call per pose
+        best_qp_batched = math.inf  # per pose, all poses in one call
         for kind, solver, engine in engines:
             print(f"  {robot.name}: {kind} {solver}", file=sys.stderr, flush=True)
             timed = run_with_timeout(time_per_pose, (engine, Js, bounds), SOLVER_TIMEOUT_S)
             if timed is None:
                 lines.append(
                     f"| {robot.name} | {robot.n} | {robot.m} | {kind} | {solver} | {len(Js)} | "
-                    f"{len(Js) * half} | — | — | no: no answer within {SOLVER_TIMEOUT_S:.0f} s "
-                    "(hangs) | — | — |"
+                    f"{len(Js) * half} | — | — | — | no: no answer within "
+                    f"{SOLVER_TIMEOUT_S:.0f} s (hangs) | — | — |"
                 )
                 continue
             per_test, goods, undecided = timed
             per_test = [t / half for t in per_test]
+            batched = run_with_timeout(time_batched, (engine, Js, bounds), SOLVER_TIMEOUT_S)
             expected = truth[: len(Js)]
+            if batched is not None:  # both modes' answers count
+                goods = np.concatenate([goods, batched[1]])
+                undecided = np.concatenate([undecided, batched[2]])
+                expected = np.concatenate([expected, expected])
             wrong = int(np.count_nonzero((goods != expected) & ~undecided))
             equal = bool(np.array_equal(goods, expected)) and not undecided.any()
             median = statistics.median(per_test)
             medians[(robot.name, kind, solver)] = median
+            per_test_batched = batched[0] / (len(Js) * half) if batched else math.nan
             if kind == "qp" and equal:
                 best_qp = min(best_qp, median * half)
+                best_qp_batched = min(best_qp_batched, per_test_batched * half)
             lines.append(
                 f"| {robot.name} | {robot.n} | {robot.m} | {kind} | {solver} | {len(Js)} | "
                 f"{len(Js) * half} | {1e6 * median:.1f} | {1e6 * median * half:.0f} | "
-                f"{'yes' if equal else 'no'} | {int(undecided.sum()) // 2} | {wrong // 2} |"
+                f"{1e6 * per_test_batched:.1f} | {'yes' if equal else 'no'} | "
+                f"{int(undecided.sum()) // 2} | {wrong // 2} |"
             )
-        speedups.append((robot.name, best_qp / per_pose_fast if best_qp < math.inf else math.nan))
+        speedups.append((robot.name, best_qp / per_pose_fast, best_qp_batched / per_pose_fast))
     out = ["\n".join(lines), ""]
     out.append(
         "Tests are (pose, canonical sign vector) pairs, 2^(n-1) per pose (s and −s are one "
         "test). *wrong* counts decided answers that differ from the nullspace engine, "
-        "*undecided* the answers a solver left open (never read as “no”)."
+        "*undecided* the answers a solver left open (never read as “no”); both count the "
+        "one-call-per-pose and the batched runs."
     )
     out.append("")
-    out.append("| robot | nullspace speed-up over the fastest correct qp solver, per pose | "
+    out.append(
+        "Speed-up per pose of the compiled nullspace engine over the fastest correct qp solver, "
+        "called once per pose (all its sign vectors in one call) and batched (all poses in one "
+        "call, as a map chunk is tested); the target counts the harder of the two."
+    )
+    out.append("")
+    out.append("| robot | over qp, one call per pose | over qp, batched | "
                f"≥ {TARGET_SPEEDUP:.0f}× |")
-    out.append("|---|---|---|")
-    for name, ratio in speedups:
-        met = "met" if ratio >= TARGET_SPEEDUP else "not met"
-        out.append(f"| {name} | {ratio:,.0f}× | {met} |")
+    out.append("|---|---|---|---|")
+    for name, single, batched in speedups:
+        met = "met" if min(single, batched) >= TARGET_SPEEDUP else "not met"
+        out.append(f"| {name} | {single:,.0f}× | {batched:,.0f}× | {met} |")
     for label, engine_kind, solver_name in [
         ("Default qp solver (piqp)", "qp", "piqp"),
         ("lp engine (HiGHS)", "lp", "highs"),

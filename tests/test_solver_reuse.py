@@ -251,3 +251,20 @@ def test_batched_verification_equals_one_test_at_a_time(seed, n, K):
         else:
             expected.append(UNDECIDED)
     assert classify_solutions(A, T, y, lo, hi).tolist() == expected
+
+
+def test_lp_engine_prints_nothing_to_stdout():
+    """HiGHS prints a banner from its constructor, once per process, before options can be set;
+    the lp engine keeps it out of the user's output (checked at the file-descriptor level, in a
+    fresh process)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np\n"
+        "from rpmap.feasibility import DriveBounds, LPEngine\n"
+        "J = np.random.default_rng(0).normal(size=(3, 3, 2))\n"
+        "LPEngine().test(J, DriveBounds(np.full(3, 1e-6), np.full(3, 50.0)))\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout == ""

@@ -40,7 +40,10 @@ exactly. (The earlier form, ``min 0`` subject to A T = 0, also took linprog's st
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import os
+import sys
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -68,6 +71,26 @@ from rpmap.feasibility.base import (
 LP_FEASIBILITY_TOL = 1e-10
 
 LP_METHODS = ("highs", "highs-ds", "highs-ipm")
+
+
+@contextmanager
+def _stdout_silenced() -> Iterator[None]:
+    """File descriptor 1 to /dev/null for the block: HiGHS (1.16) prints its banner from the
+    constructor, before ``output_flag`` can be set, into the user's output (``rpmap areas …
+    > summary.txt``)."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):  # no usable fd 1 (closed, or a stream without one)
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 __all__ = ["GOOD", "NOT_GOOD", "UNDECIDED", "LPEngine", "BlockLP", "solve_lp_feasibility"]
 
@@ -166,7 +189,8 @@ class BlockLP:
     ) -> None:
         import highspy
 
-        self.highs = highspy.Highs()
+        with _stdout_silenced():
+            self.highs = highspy.Highs()
         settings = {
             **LP_BLOCK_OPTIONS,
             "primal_feasibility_tolerance": LP_FEASIBILITY_TOL,
