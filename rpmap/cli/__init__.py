@@ -6,6 +6,8 @@ here; sub-commands are imported lazily so that ``rpmap --help`` stays fast.
 
 from __future__ import annotations
 
+import atexit
+import gc
 import importlib
 import sys
 
@@ -13,6 +15,10 @@ import click
 
 from rpmap import __version__
 from rpmap.errors import RpmapError
+
+# The objects die with the process: skip the interpreter's last garbage collections, which cost
+# ~0.1 s of every command that ran a compiled kernel (numba's type registries are large).
+atexit.register(gc.freeze)
 
 # (module, attribute) of every top-level sub-command, in help order.
 COMMANDS: list[tuple[str, str]] = [
