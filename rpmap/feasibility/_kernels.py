@@ -1,11 +1,15 @@
-"""numba kernel of the nullspace engine's fast method (r = 1 closed form, r = 2 chambers), per pose.
+"""numba kernels of the nullspace engine's fast method (r = 1 closed form, r = 2 chambers).
 
 The same decisions as :func:`rpmap.feasibility.nullspace.null_space_bases_fast`,
 :func:`~rpmap.feasibility.nullspace.good_half_r1` and :func:`~rpmap.feasibility.nullspace.good_half_r2`
-(read their docstrings for the mathematics), written as one loop over poses that writes the packed
-good bits of the whole table (s and −s) directly. A pose the fast method cannot decide — a basis
-not proven full rank, a thin arc the probe cannot settle — is flagged and left to the numpy engine.
-Imported on first use (numba compiles or loads its cache).
+(read their docstrings for the mathematics), written as passes over all poses — the bases, then
+the decisions — that write the packed good bits of the whole table (s and −s) directly. A pose the
+fast method cannot decide — a basis not proven full rank, a thin arc the probe cannot settle — is
+flagged and left to the numpy engine. Imported on first use (numba compiles or loads its cache).
+
+Each pass keeps its loop over poses inside one function, and the helpers it calls per pose take
+and return scalars only: numba counts the references of every array handed to a function, with
+atomic instructions that cost more than the arithmetic of a small pose.
 """
 
 from __future__ import annotations
@@ -17,273 +21,339 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _set_pair(bits, t, code, S):
-    """Set the good bits of canonical sign code ``code`` and of its mirror S − 1 − code."""
-    bits[t, code >> 3] |= np.uint8(1 << (code & 7))
+def _pair_bytes(code, S):
+    """Byte index and bit mask of canonical sign code ``code`` and of its mirror S − 1 − code."""
     mirror = S - 1 - code
-    bits[t, mirror >> 3] |= np.uint8(1 << (mirror & 7))
+    return code >> 3, np.uint8(1 << (code & 7)), mirror >> 3, np.uint8(1 << (mirror & 7))
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _small_inverse_basis(Jt, n, m, r, sigma_min, B, rhs, N):
-    """_null_basis for m <= 3: B⁻¹ = adj(B) / det(B) into rhs[:, r:], then B⁻¹C into rhs[:, :r]."""
-    for i in range(m):
+def _arc_middle(ac, as_, bc, bs):
+    """Unit direction halfway from unit a to unit b (counter-clockwise, less than a half turn)."""
+    hc = bc - ac
+    hs = bs - as_
+    uc = bc + ac
+    us = bs + as_
+    chord2 = hc * hc + hs * hs
+    sum2 = uc * uc + us * us
+    if sum2 >= chord2:  # up to a quarter turn: the normalised sum
+        inv = 1.0 / math.sqrt(sum2)
+        return uc * inv, us * inv
+    inv = 1.0 / math.sqrt(chord2)  # wider: the chord turned back a quarter turn
+    return hs * inv, -hc * inv
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def null_bases(J, sigma_min, N, proven):
+    """Bases N (P, n, r) of null(J⁺ᵀ) where proven[t]: r = 2 orthonormal, r = 1 of any length.
+
+    With B the first m columns of A = J⁺ᵀ and C the rest, null(A) is spanned by [−B⁻¹C; I]. B⁻¹
+    from the adjugate for m <= 3, else from an LU factorisation with partial pivoting. The basis
+    is proven full rank when ||B⁻¹ D||_F σ_min <= 1, D = the row norms of A (the columns of J⁺).
+    """
+    P, n, m = J.shape
+    r = n - m
+    LU = np.empty((m, m))
+    X = np.empty((m, r + m))  # B⁻¹ [C, I]
+    for t in range(P):
+        proven[t] = False
+        # B[i, j] = A[i, j] = J⁺[j, i]; C[i, c] = J⁺[m + c, i]
+        if m <= 3:
+            if m == 1:
+                det = J[t, 0, 0]
+                if not (det != 0.0 and math.isfinite(det)):
+                    continue
+                X[0, r] = 1.0 / det
+            elif m == 2:
+                b00, b01, b10, b11 = J[t, 0, 0], J[t, 1, 0], J[t, 0, 1], J[t, 1, 1]
+                det = b00 * b11 - b01 * b10
+                if not (det != 0.0 and math.isfinite(det)):
+                    continue
+                inv = 1.0 / det
+                X[0, r], X[0, r + 1] = b11 * inv, -b01 * inv
+                X[1, r], X[1, r + 1] = -b10 * inv, b00 * inv
+            else:
+                b00, b01, b02 = J[t, 0, 0], J[t, 1, 0], J[t, 2, 0]
+                b10, b11, b12 = J[t, 0, 1], J[t, 1, 1], J[t, 2, 1]
+                b20, b21, b22 = J[t, 0, 2], J[t, 1, 2], J[t, 2, 2]
+                c00 = b11 * b22 - b12 * b21
+                c01 = b12 * b20 - b10 * b22
+                c02 = b10 * b21 - b11 * b20
+                det = b00 * c00 + b01 * c01 + b02 * c02
+                if not (det != 0.0 and math.isfinite(det)):
+                    continue
+                inv = 1.0 / det
+                X[0, r], X[1, r], X[2, r] = c00 * inv, c01 * inv, c02 * inv
+                X[0, r + 1] = (b02 * b21 - b01 * b22) * inv
+                X[1, r + 1] = (b00 * b22 - b02 * b20) * inv
+                X[2, r + 1] = (b01 * b20 - b00 * b21) * inv
+                X[0, r + 2] = (b01 * b12 - b02 * b11) * inv
+                X[1, r + 2] = (b02 * b10 - b00 * b12) * inv
+                X[2, r + 2] = (b00 * b11 - b01 * b10) * inv
+            for i in range(m):  # B⁻¹C
+                for c in range(r):
+                    acc = 0.0
+                    for j in range(m):
+                        acc += X[i, r + j] * J[t, m + c, j]
+                    X[i, c] = acc
+        else:
+            for i in range(m):
+                for j in range(m):
+                    LU[i, j] = J[t, j, i]
+                for j in range(r):
+                    X[i, j] = J[t, m + j, i]
+                for j in range(m):
+                    X[i, r + j] = 1.0 if i == j else 0.0
+            singular = False
+            for k in range(m):  # LU with partial pivoting, applied to X as it goes
+                p = k
+                big = abs(LU[k, k])
+                for i in range(k + 1, m):
+                    if abs(LU[i, k]) > big:
+                        big = abs(LU[i, k])
+                        p = i
+                if not big > 0.0:
+                    singular = True
+                    break
+                if p != k:
+                    for j in range(m):
+                        LU[k, j], LU[p, j] = LU[p, j], LU[k, j]
+                    for j in range(r + m):
+                        X[k, j], X[p, j] = X[p, j], X[k, j]
+                inv_pivot = 1.0 / LU[k, k]  # as LAPACK's dgetf2: scale by the reciprocal pivot
+                for i in range(k + 1, m):
+                    f = LU[i, k] * inv_pivot
+                    LU[i, k] = f
+                    for j in range(k + 1, m):
+                        LU[i, j] -= f * LU[k, j]
+                    for j in range(r + m):
+                        X[i, j] -= f * X[k, j]
+            if singular:
+                continue
+            for i in range(m):
+                LU[i, i] = 1.0 / LU[i, i]  # one division per row, not per right-hand side
+            for j in range(r + m):  # back substitution: X <- B⁻¹ X
+                for i in range(m - 1, -1, -1):
+                    acc = X[i, j]
+                    for k in range(i + 1, m):
+                        acc -= LU[i, k] * X[k, j]
+                    X[i, j] = acc * LU[i, i]
+        # the rank proof, squared
+        inv2 = 0.0
         for j in range(m):
-            B[i, j] = Jt[j, i]
-    if m == 1:
-        det = B[0, 0]
-        if not (det != 0.0 and math.isfinite(det)):
-            return False
-        rhs[0, r] = 1.0 / det
-    elif m == 2:
-        det = B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]
-        if not (det != 0.0 and math.isfinite(det)):
-            return False
-        inv = 1.0 / det
-        rhs[0, r] = B[1, 1] * inv
-        rhs[0, r + 1] = -B[0, 1] * inv
-        rhs[1, r] = -B[1, 0] * inv
-        rhs[1, r + 1] = B[0, 0] * inv
-    else:
-        c00 = B[1, 1] * B[2, 2] - B[1, 2] * B[2, 1]
-        c01 = B[1, 2] * B[2, 0] - B[1, 0] * B[2, 2]
-        c02 = B[1, 0] * B[2, 1] - B[1, 1] * B[2, 0]
-        det = B[0, 0] * c00 + B[0, 1] * c01 + B[0, 2] * c02
-        if not (det != 0.0 and math.isfinite(det)):
-            return False
-        inv = 1.0 / det
-        rhs[0, r] = c00 * inv
-        rhs[1, r] = c01 * inv
-        rhs[2, r] = c02 * inv
-        rhs[0, r + 1] = (B[0, 2] * B[2, 1] - B[0, 1] * B[2, 2]) * inv
-        rhs[1, r + 1] = (B[0, 0] * B[2, 2] - B[0, 2] * B[2, 0]) * inv
-        rhs[2, r + 1] = (B[0, 1] * B[2, 0] - B[0, 0] * B[2, 1]) * inv
-        rhs[0, r + 2] = (B[0, 1] * B[1, 2] - B[0, 2] * B[1, 1]) * inv
-        rhs[1, r + 2] = (B[0, 2] * B[1, 0] - B[0, 0] * B[1, 2]) * inv
-        rhs[2, r + 2] = (B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]) * inv
-    for i in range(m):  # B⁻¹C, C[j, c] = A[j, m + c] = J⁺[m + c, j]
+            norm2 = 0.0
+            for k in range(n):
+                norm2 += J[t, k, j] * J[t, k, j]
+            col2 = 0.0
+            for i in range(m):
+                col2 += X[i, r + j] * X[i, r + j]
+            inv2 += col2 * norm2
+        if not (math.isfinite(inv2) and inv2 * (sigma_min * sigma_min) <= 1.0):
+            continue
         for c in range(r):
-            acc = 0.0
-            for j in range(m):
-                acc += rhs[i, r + j] * Jt[m + c, j]
-            rhs[i, c] = acc
-    return _basis_from_solution(Jt, n, m, r, sigma_min, rhs, N)
-
-
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _basis_from_solution(Jt, n, m, r, sigma_min, rhs, N):
-    """From rhs = B⁻¹[C, I]: the rank proof, then N = orthonormalised [-B⁻¹C; I]."""
-    # rank proof for A with unit rows: ||B⁻¹ D||_F, D = the row norms of A (columns of J⁺)
-    inv2 = 0.0
-    for j in range(m):
-        norm2 = 0.0
-        for k in range(n):
-            norm2 += Jt[k, j] * Jt[k, j]
-        rn = math.sqrt(norm2)
-        for i in range(m):
-            x = rhs[i, r + j] * rn
-            inv2 += x * x
-    if not (math.isfinite(inv2) and math.sqrt(inv2) * sigma_min <= 1.0):
-        return False
-    for c in range(r):
-        for i in range(m):
-            N[i, c] = -rhs[i, c]
-        for i in range(r):
-            N[m + i, c] = 1.0 if i == c else 0.0
-    # orthonormalise: r = 1 normalise; r = 2 Gram-Schmidt, re-orthogonalised once
-    s = 0.0
-    for i in range(n):
-        s += N[i, 0] * N[i, 0]
-    s = 1.0 / math.sqrt(s)
-    for i in range(n):
-        N[i, 0] *= s
-    if r == 2:
-        for _ in range(2):
-            dot = 0.0
+            for i in range(m):
+                N[t, i, c] = -X[i, c]
+            for i in range(r):
+                N[t, m + i, c] = 1.0 if i == c else 0.0
+        if r == 2:  # Gram-Schmidt, re-orthogonalised once (r = 1: the direction is enough)
+            s = 0.0
             for i in range(n):
-                dot += N[i, 0] * N[i, 1]
+                s += N[t, i, 0] * N[t, i, 0]
+            s = 1.0 / math.sqrt(s)
             for i in range(n):
-                N[i, 1] -= dot * N[i, 0]
-        s = 0.0
-        for i in range(n):
-            s += N[i, 1] * N[i, 1]
-        s = 1.0 / math.sqrt(s)
-        for i in range(n):
-            N[i, 1] *= s
-    return True
+                N[t, i, 0] *= s
+            for _ in range(2):
+                dot = 0.0
+                for i in range(n):
+                    dot += N[t, i, 0] * N[t, i, 1]
+                for i in range(n):
+                    N[t, i, 1] -= dot * N[t, i, 0]
+            s = 0.0
+            for i in range(n):
+                s += N[t, i, 1] * N[t, i, 1]
+            s = 1.0 / math.sqrt(s)
+            for i in range(n):
+                N[t, i, 1] *= s
+        proven[t] = True
 
 
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _null_basis(Jt, n, m, r, sigma_min, LU, rhs, piv, N):
-    """Orthonormal null-space basis N (n, r) of Jtᵀ (J⁺ᵀ) by an LU solve; False if not proven."""
-    # B = first m columns of A = J⁺ᵀ, i.e. B[i, j] = J⁺[j, i]; rhs = [A[:, m:], I]
-    for i in range(m):
-        for j in range(m):
-            LU[i, j] = Jt[j, i]
-        for j in range(r):
-            rhs[i, j] = Jt[m + j, i]
-        for j in range(m):
-            rhs[i, r + j] = 1.0 if i == j else 0.0
-    if m <= 3:  # small B: its inverse from the adjugate, B⁻¹[C, I] directly (no pivoting loops)
-        return _small_inverse_basis(Jt, n, m, r, sigma_min, LU, rhs, N)
-    for k in range(m):  # LU with partial pivoting, applied to rhs as it goes
-        p = k
-        big = abs(LU[k, k])
-        for i in range(k + 1, m):
-            if abs(LU[i, k]) > big:
-                big = abs(LU[i, k])
-                p = i
-        if not big > 0.0:
-            return False
-        piv[k] = p
-        if p != k:
-            for j in range(m):
-                LU[k, j], LU[p, j] = LU[p, j], LU[k, j]
-            for j in range(r + m):
-                rhs[k, j], rhs[p, j] = rhs[p, j], rhs[k, j]
-        inv_pivot = 1.0 / LU[k, k]  # as LAPACK's dgetf2: scale by the reciprocal pivot
-        for i in range(k + 1, m):
-            f = LU[i, k] * inv_pivot
-            LU[i, k] = f
-            for j in range(k + 1, m):
-                LU[i, j] -= f * LU[k, j]
-            for j in range(r + m):
-                rhs[i, j] -= f * rhs[k, j]
-    for i in range(m):
-        LU[i, i] = 1.0 / LU[i, i]  # the diagonal's reciprocals: one division per row, not per rhs
-    for j in range(r + m):  # back substitution: rhs <- B⁻¹ rhs
-        for i in range(m - 1, -1, -1):
-            acc = rhs[i, j]
-            for k in range(i + 1, m):
-                acc -= LU[i, k] * rhs[k, j]
-            rhs[i, j] = acc * LU[i, i]
-    return _basis_from_solution(Jt, n, m, r, sigma_min, rhs, N)
+@njit(cache=True, nogil=True, error_model="numpy")
+def decide_r1(N, proven, lo, hi, box_rtol, bits):
+    """r = 1: T = τ N with |τ N_i| in [lo_i, hi_i] for all i; sets the good bits (s and −s).
 
-
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _canonical_code(v, n):
-    """Canonical sign code (drive 0 '+') of the signs of v: drive i '-' sets bit n - 1 - i."""
-    flip = v[0] < 0.0
-    code = 0
-    for i in range(n):
-        if (v[i] < 0.0) != flip:
-            code |= 1 << (n - 1 - i)
-    return code
-
-
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _decide_r1(N, n, lo, hi, box_rtol, bits, t, S):
-    t_low = -np.inf
-    t_high = np.inf
-    for i in range(n):
-        a = abs(N[i, 0])
-        if not a > 0.0:
-            return
-        inv_a = 1.0 / a
-        t_low = max(t_low, lo[i] * inv_a)
-        t_high = min(t_high, hi[i] * inv_a)
-    fits_low = True
-    fits_high = True
-    for i in range(n):
-        a = abs(N[i, 0])
-        fits_low = fits_low and t_low * a <= hi[i] * (1.0 + box_rtol)
-        fits_high = fits_high and t_high * a >= lo[i] * (1.0 - box_rtol)
-    if fits_low or fits_high:
-        _set_pair(bits, t, _canonical_code(N[:, 0], n), S)
-
-
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _decide_r2(
-    N, n, lo, lo_tol, hi, H, box_rtol, quick_width, min_width, angle_eps, bits, t, S, work, order,
-    v,
-):
-    """Chamber method at one pose; False when the pose must go to the vertex method."""
-    rho = work[0]
-    beta = work[1]
-    width = work[2]
-    for i in range(n):
-        rho[i] = math.sqrt(N[i, 0] * N[i, 0] + N[i, 1] * N[i, 1])  # |N_i| <= 1: no overflow
-        if rho[i] * H < lo_tol[i]:
-            return True  # a row too short for T_min: no sign vector is good (decided)
-        x = math.atan2(N[i, 1], N[i, 0]) + 0.5 * math.pi
-        # np.mod(x, π) for x in [-π/2, 3π/2] (fmod is exact there, then shifted into [0, π))
-        if x < 0.0:
-            x += math.pi
-        elif x >= math.pi:
-            x -= math.pi
-        beta[i] = x
-    for i in range(n):  # insertion sort of the zero-line angles
-        order[i] = i
-    for i in range(1, n):
-        j = i
-        while j > 0 and beta[order[j - 1]] > beta[order[j]]:
-            order[j - 1], order[j] = order[j], order[j - 1]
-            j -= 1
-    for k in range(n - 1):
-        width[k] = beta[order[k + 1]] - beta[order[k]]
-    width[n - 1] = beta[order[0]] + math.pi - beta[order[n - 1]]
-    max_rho_hi = 0.0
-    min_rho_lo = np.inf
-    for i in range(n):
-        max_rho_hi = max(max_rho_hi, rho[i] / hi[i])
-        min_rho_lo = min(min_rho_lo, rho[i] / lo[i])
-    need_sin = max_rho_hi / min_rho_lo  # the quick probe of an arc needs sin(w/2) >= about this
-    widest = 0
-    for k in range(1, n):
-        if width[k] > width[widest]:
-            widest = k
-    # code of arc k = code of arc 0 ^ (xor of the row bits crossed at start[1..k])
-    before_widest = 0
-    for k in range(1, widest + 1):
-        before_widest ^= 1 << (n - 1 - order[k])
-    theta = beta[order[widest]] + 0.5 * width[widest]
-    ct, st = math.cos(theta), math.sin(theta)
-    code_widest = 0
-    for i in range(n):
-        if N[i, 0] * ct + N[i, 1] * st < 0.0:
-            code_widest |= 1 << (n - 1 - i)
-    base = code_widest ^ before_widest
+    τ must be at least max lo_i / |N_i| (row k) or at most min hi_i / |N_i| (row h): the ratios
+    are compared by cross-multiplying, with no division.
+    """
+    P, n, _ = N.shape
+    S = 1 << n
     top = 1 << (n - 1)
-    before = 0
-    for k in range(n):
-        if k > 0:
-            before ^= 1 << (n - 1 - order[k])
-        w = width[k]
-        left = order[k]
-        right = order[(k + 1) % n]
-        room = (w + angle_eps) * H
-        thin = room * rho[left] < lo_tol[left] or room * rho[right] < lo_tol[right]
-        quick = False
-        if w >= quick_width:
-            half = 0.5 * w
-            # sin(half) >= half - half³/6: twice the needed sine passes without computing it
-            if half * (1.0 - half * half / 6.0) >= 2.0 * need_sin:
-                quick = True
-            elif half >= 0.5 * need_sin:
-                quick = max_rho_hi / (math.sin(half) * min_rho_lo) <= 1.0 + box_rtol
-        if quick:
-            code = base ^ before
-            if code & top:
-                code ^= (top << 1) - 1
-            _set_pair(bits, t, code, S)
+    for t in range(P):
+        if not proven[t]:
             continue
-        if thin:
-            continue
-        if not w >= min_width:
-            return False
-        theta = beta[left] + 0.5 * w
-        ct, st = math.cos(theta), math.sin(theta)
-        max_hi = 0.0
-        min_lo = np.inf
+        k = 0
+        h = 0
+        zero = False
         for i in range(n):
-            v[i] = N[i, 0] * ct + N[i, 1] * st
-            a = abs(v[i])
-            max_hi = max(max_hi, a / hi[i])
-            min_lo = min(min_lo, a / lo[i])
-        if not max_hi / min_lo <= 1.0 + box_rtol:
-            return False
-        _set_pair(bits, t, _canonical_code(v, n), S)
-    return True
+            a = abs(N[t, i, 0])
+            if not a > 0.0:
+                zero = True  # a drive without force along the only direction: nothing is good
+                break
+            if lo[i] * abs(N[t, k, 0]) > lo[k] * a:
+                k = i
+            if hi[i] * abs(N[t, h, 0]) < hi[h] * a:
+                h = i
+        if zero:
+            continue
+        ak = abs(N[t, k, 0])
+        ah = abs(N[t, h, 0])
+        fits_low = True
+        fits_high = True
+        code = 0  # signs of N; canonical (drive 0 '+') below
+        for i in range(n):
+            a = abs(N[t, i, 0])
+            fits_low = fits_low and lo[k] * a <= hi[i] * (1.0 + box_rtol) * ak
+            fits_high = fits_high and hi[h] * a >= lo[i] * (1.0 - box_rtol) * ah
+            if N[t, i, 0] < 0.0:
+                code |= 1 << (n - 1 - i)
+        if fits_low or fits_high:
+            if code & top:
+                code ^= S - 1
+            b1, m1, b2, m2 = _pair_bytes(code, S)
+            bits[t, b1] |= m1
+            bits[t, b2] |= m2
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def decide_r2(N, proven, lo, hi, box_rtol, quick_width, min_width, angle_eps, bits, fallback):
+    """r = 2, the chamber method: sets the good bits, or ``fallback[t]`` for the vertex method.
+
+    The numpy reference's decisions, computed without its angles: row i's zero line is the unit
+    direction u_i ⟂ N_i in the upper half-plane; the lines are sorted by cross products, and the
+    arc k from u_a to u_b has sin(w_k/2) = |u_b − u_a| / 2 (compared squared). Only the widest arc
+    and the arcs the quick bound does not settle need their middle, or their angle.
+    """
+    P, n, _ = N.shape
+    S = 1 << n
+    top = 1 << (n - 1)
+    rho = np.empty(n)
+    uc = np.empty(n)
+    us = np.empty(n)
+    chord2 = np.empty(n)  # |u_b − u_a|² = 4 sin²(w/2) of arc k
+    order = np.empty(n, dtype=np.int64)
+    inv_lo = 1.0 / lo
+    inv_hi = 1.0 / hi
+    lo_tol = lo * (1.0 - box_rtol)
+    H = 0.0  # the largest |T| in the box
+    for i in range(n):
+        H += (hi[i] * (1.0 + box_rtol)) ** 2
+    H = math.sqrt(H)
+    sin_quick = math.sin(0.5 * quick_width)
+    sin_min = math.sin(0.5 * min_width)
+    for t in range(P):
+        if not proven[t]:
+            continue
+        dead = False
+        for i in range(n):
+            rho[i] = math.sqrt(N[t, i, 0] ** 2 + N[t, i, 1] ** 2)  # <= 1: no overflow
+            if rho[i] * H < lo_tol[i]:
+                dead = True  # a row too short for T_min: no sign vector is good (decided)
+                break
+            inv = 1.0 / rho[i]
+            c = -N[t, i, 1] * inv
+            s = N[t, i, 0] * inv
+            if s < 0.0 or (s == 0.0 and c < 0.0):  # the line's direction in [0, π)
+                c = -c
+                s = -s
+            uc[i] = c
+            us[i] = s
+        if dead:
+            continue
+        for i in range(n):  # insertion sort by angle: a before b when a × b > 0
+            order[i] = i
+        for i in range(1, n):
+            j = i
+            while j > 0:
+                a = order[j - 1]
+                b = order[j]
+                if uc[a] * us[b] - us[a] * uc[b] >= 0.0:
+                    break
+                order[j - 1] = b
+                order[j] = a
+                j -= 1
+        widest = 0
+        for k in range(n):  # arc k from line order[k] to order[k + 1] (the last to −order[0])
+            a = order[k]
+            if k + 1 < n:
+                bc = uc[order[k + 1]]
+                bs = us[order[k + 1]]
+            else:
+                bc = -uc[order[0]]
+                bs = -us[order[0]]
+            chord2[k] = (bc - uc[a]) ** 2 + (bs - us[a]) ** 2
+            if chord2[k] > chord2[widest]:
+                widest = k
+        max_rho_hi = 0.0
+        min_rho_lo = np.inf
+        for i in range(n):
+            max_rho_hi = max(max_rho_hi, rho[i] * inv_hi[i])
+            min_rho_lo = min(min_rho_lo, rho[i] * inv_lo[i])
+        # the quick probe (see good_half_r2) passes when sin(w/2) >= max_rho_hi / min_rho_lo
+        need = max_rho_hi / (min_rho_lo * (1.0 + box_rtol))
+        quick2 = 4.0 * max(need * need, sin_quick * sin_quick)
+        # code of arc k = code of arc 0 ^ (xor of the row bits crossed at start[1..k]); the
+        # signs at the middle of the widest arc (>= π/n wide) are exact
+        before_widest = 0
+        for k in range(1, widest + 1):
+            before_widest ^= 1 << (n - 1 - order[k])
+        a = order[widest]
+        b = order[(widest + 1) % n]
+        sign_b = 1.0 if widest + 1 < n else -1.0
+        mc, ms = _arc_middle(uc[a], us[a], sign_b * uc[b], sign_b * us[b])
+        base = 0
+        for i in range(n):
+            if N[t, i, 0] * mc + N[t, i, 1] * ms < 0.0:
+                base |= 1 << (n - 1 - i)
+        base ^= before_widest
+        before = 0
+        for k in range(n):
+            if k > 0:
+                before ^= 1 << (n - 1 - order[k])
+            code = -1
+            if chord2[k] >= quick2:
+                code = base ^ before
+            else:
+                left = order[k]
+                right = order[(k + 1) % n]
+                sh = 0.5 * math.sqrt(chord2[k])
+                room = (2.0 * math.asin(min(sh, 1.0)) + angle_eps) * H
+                if room * rho[left] < lo_tol[left] or room * rho[right] < lo_tol[right]:
+                    continue  # thin: no good sign vector fits
+                if not sh >= sin_min:
+                    fallback[t] = True
+                    break
+                sign_b = 1.0 if k + 1 < n else -1.0
+                mc, ms = _arc_middle(uc[left], us[left], sign_b * uc[right], sign_b * us[right])
+                max_hi = 0.0
+                min_lo = np.inf
+                code = 0
+                for i in range(n):
+                    v = N[t, i, 0] * mc + N[t, i, 1] * ms
+                    x = abs(v)
+                    max_hi = max(max_hi, x * inv_hi[i])
+                    min_lo = min(min_lo, x * inv_lo[i])
+                    if v < 0.0:
+                        code |= 1 << (n - 1 - i)
+                if not max_hi / min_lo <= 1.0 + box_rtol:
+                    fallback[t] = True
+                    break
+            if code & top:  # canonical: drive 0 '+'
+                code ^= S - 1
+            b1, m1, b2, m2 = _pair_bytes(code, S)
+            bits[t, b1] |= m1
+            bits[t, b2] |= m2
+        if fallback[t]:
+            for j in range(bits.shape[1]):
+                bits[t, j] = 0
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -297,29 +367,12 @@ def nullspace_kernel(
     """
     P, n, m = J.shape
     r = n - m
-    S = 1 << n
-    LU = np.empty((m, m))
-    rhs = np.empty((m, r + m))
-    piv = np.empty(m, dtype=np.int64)
-    N = np.empty((n, r))
-    work = np.empty((3, n))
-    order = np.empty(n, dtype=np.int64)
-    v = np.empty(n)
-    lo_tol = lo * (1.0 - box_rtol)
-    H = 0.0
-    for i in range(n):
-        H += (hi[i] * (1.0 + box_rtol)) ** 2
-    H = math.sqrt(H)
+    N = np.empty((P, n, r))
+    proven = np.empty(P, dtype=np.bool_)
+    null_bases(J, sigma_min, N, proven)
     for t in range(P):
-        if not _null_basis(J[t], n, m, r, sigma_min, LU, rhs, piv, N):
-            fallback[t] = True
-            continue
-        if r == 1:
-            _decide_r1(N, n, lo, hi, box_rtol, bits, t, S)
-        elif not _decide_r2(
-            N, n, lo, lo_tol, hi, H, box_rtol, quick_width, min_width, angle_eps, bits, t, S,
-            work, order, v,
-        ):
-            fallback[t] = True
-            for b in range(bits.shape[1]):
-                bits[t, b] = 0
+        fallback[t] = not proven[t]
+    if r == 1:
+        decide_r1(N, proven, lo, hi, box_rtol, bits)
+    else:
+        decide_r2(N, proven, lo, hi, box_rtol, quick_width, min_width, angle_eps, bits, fallback)
