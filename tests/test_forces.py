@@ -451,7 +451,12 @@ def test_enumeration_qp_equals_the_qp_solvers(seed, shape, bounded):
         slow = distribute_forces(J, F, s, lo, hi, fast=False)
         np.testing.assert_array_equal(fast.status, slow.status)
         ok = fast.status == STATUS_SOLVED
-        assert set(fast.solver[ok]) <= {"enumeration"}
+        # the enumeration declines what it cannot verify: only ill-conditioned active sets, whose
+        # forces are far beyond the bounds and the load (seeds 95, 248: 4·10³ N against
+        # T_min = 0.05 miss the active bound by 7e-9); the solvers take those points
+        declined = ok & (fast.solver != "enumeration")
+        size = np.max(np.abs(slow.T[declined]), axis=1, initial=0.0)
+        assert np.all(size > 1e3 * (lo.max() + np.max(np.abs(F[declined]), axis=1, initial=0.0)))
         # the solvers stop at their own tolerance (~1e-6 relative, before polishing)
         scale = 1 + np.max(np.abs(slow.T[ok]), initial=0.0)
         np.testing.assert_allclose(fast.T[ok], slow.T[ok], rtol=0, atol=5e-5 * scale)
