@@ -27,7 +27,8 @@ Final layout (P = prod(shape) poses in C order, S = 2**n sign vectors, B = ceil(
 - /areas/labels (K, *shape) int32 gzip (shuffled; one HDF5 chunk per sign vector and slab),
   /areas/sign_index (K,), /areas/table/{sign_index, area_id, size, share} (one row per area;
   share of tested poses).
-- /summary/coverage, n_areas, undecided, rank, good_count, largest_share (S,).
+- /summary/coverage, n_areas, undecided, rank, good_count, largest_share (S,); attributes
+  n_tested, n_reachable, n_singular (pose counts).
 """
 
 from __future__ import annotations
@@ -407,7 +408,7 @@ class MapWriter:
             good_count = np.zeros(S, dtype=np.int64)
             undecided_count = np.zeros(S, dtype=np.int64)
             mirror_differs = np.zeros(S, dtype=bool)
-            n_tested = 0
+            n_tested = n_reachable = n_singular = 0
             good_slab = None
             for r0, r1 in slabs:
                 a, b = r0 * plane, r1 * plane
@@ -415,6 +416,8 @@ class MapWriter:
                 reachable = np.asarray(src["work/reachable"][a:b], dtype=bool)
                 singular = np.asarray(src["work/singular"][a:b], dtype=bool)
                 n_tested += int(np.count_nonzero(reachable & ~singular))
+                n_reachable += int(np.count_nonzero(reachable))
+                n_singular += int(np.count_nonzero(singular))
                 reachable_ds[r0:r1] = reachable.reshape(slab_shape)
                 singular_ds[r0:r1] = singular.reshape(slab_shape)
                 conditioning_ds[r0:r1] = np.asarray(
@@ -567,6 +570,8 @@ class MapWriter:
             )
             d.attrs["unit"] = "1"
             summ.attrs["n_tested"] = n_tested
+            summ.attrs["n_reachable"] = n_reachable
+            summ.attrs["n_singular"] = n_singular
             _label_units(out)
             out.attrs["finished"] = utc_now()
             out.attrs["complete"] = True
@@ -928,9 +933,11 @@ class MapFile:
     shape
         Grid shape.
     reachable, singular
-        Shape (*shape) bool.
+        Shape (*shape) bool (read on first use).
     conditioning
-        Shape (*shape) float.
+        Shape (*shape) float (read on first use).
+    n_reachable, n_singular
+        Counts of reachable and of singular poses.
     coverage
         Shape (S,): share of tested poses where sign s is good.
     n_areas, undecided
@@ -943,9 +950,6 @@ class MapFile:
     shape: tuple[int, ...]
     n: int
     m: int
-    reachable: np.ndarray
-    singular: np.ndarray
-    conditioning: np.ndarray
     sign_strings: tuple[str, ...]
     sign_matrix: np.ndarray
     coverage: np.ndarray
@@ -955,30 +959,50 @@ class MapFile:
     good_count: np.ndarray
     largest_share: np.ndarray
     n_tested: int
+    n_reachable: int
+    n_singular: int
     attrs: dict[str, Any]
     robot_yaml: str
     area_signs: np.ndarray  # (K,) sign indices with labels
-    # the bit tables are read on first use: a summary of a 10⁶-pose map needs none of their 64 MB
-    _bits: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    # the per-pose arrays are read on first use: a summary of a 10⁶-pose map needs none of their
+    # 74 MB (bit tables 64 MB, pose arrays 10 MB)
+    _lazy: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     @property
     def n_signs(self) -> int:
         return 2**self.n
 
-    def _bit_table(self, name: str) -> np.ndarray:
-        if name not in self._bits:
+    def _dataset(self, name: str, dtype: Any, want: tuple[int, ...]) -> np.ndarray:
+        if name not in self._lazy:
             import h5py
 
-            want = (math.prod(self.shape), -(-self.n_signs // 8))
             try:
                 with h5py.File(self.path, "r") as f:
-                    table = np.asarray(f[name][()], dtype=np.uint8)
+                    data = np.asarray(f[name][()], dtype=dtype)
             except (OSError, KeyError) as e:
                 raise ResultFileError(f"{self.path}: cannot read {name} ({e})") from e
-            if table.shape != want:
-                raise ResultFileError(f"{self.path}: {name} has shape {table.shape}, expected {want}")
-            self._bits[name] = table
-        return self._bits[name]
+            if data.shape != want:
+                raise ResultFileError(f"{self.path}: {name} has shape {data.shape}, expected {want}")
+            self._lazy[name] = data
+        return self._lazy[name]
+
+    def _bit_table(self, name: str) -> np.ndarray:
+        return self._dataset(name, np.uint8, (math.prod(self.shape), -(-self.n_signs // 8)))
+
+    @property
+    def reachable(self) -> np.ndarray:
+        """(*shape) bool: the legs close at the pose."""
+        return self._dataset("poses/reachable", bool, self.shape)
+
+    @property
+    def singular(self) -> np.ndarray:
+        """(*shape) bool: reachable, conditioning below the singularity threshold."""
+        return self._dataset("poses/singular", bool, self.shape)
+
+    @property
+    def conditioning(self) -> np.ndarray:
+        """(*shape) float: σ_min / σ_max of J⁺ (0 where unreachable)."""
+        return self._dataset("poses/conditioning", float, self.shape)
 
     @property
     def good_bits(self) -> np.ndarray:
@@ -1077,13 +1101,10 @@ def read_map(path: str | os.PathLike) -> MapFile:
             S = 2**n
             B = -(-S // 8)
             P = math.prod(shape)
-            reachable = np.asarray(f["poses/reachable"][()], dtype=bool)
-            singular = np.asarray(f["poses/singular"][()], dtype=bool)
-            conditioning = np.asarray(f["poses/conditioning"][()], dtype=float)
             for name, have, want in (
-                ("poses/reachable", reachable.shape, shape),
-                ("poses/singular", singular.shape, shape),
-                ("poses/conditioning", conditioning.shape, shape),
+                ("poses/reachable", f["poses/reachable"].shape, shape),  # pose data: read when
+                ("poses/singular", f["poses/singular"].shape, shape),  # first used
+                ("poses/conditioning", f["poses/conditioning"].shape, shape),
                 ("result/good", f["result/good"].shape, (P, B)),  # read when first used
                 ("result/undecided", f["result/undecided"].shape, (P, B)),
             ):
@@ -1091,6 +1112,12 @@ def read_map(path: str | os.PathLike) -> MapFile:
                     raise ResultFileError(f"{path}: {name} has shape {have}, expected {want}")
             strings = tuple(attr_text(s) for s in f["signs/strings"][()])
             summ = f["summary"]
+            if "n_reachable" in summ.attrs:
+                n_reachable = int(summ.attrs["n_reachable"])
+                n_singular = int(summ.attrs["n_singular"])
+            else:  # maps written before the counts were stored
+                n_reachable = int(np.count_nonzero(f["poses/reachable"][()]))
+                n_singular = int(np.count_nonzero(f["poses/singular"][()]))
             attrs = {k: _plain(v) for k, v in f.attrs.items()}
             mf = MapFile(
                 path=path,
@@ -1099,9 +1126,6 @@ def read_map(path: str | os.PathLike) -> MapFile:
                 shape=shape,
                 n=n,
                 m=m,
-                reachable=reachable,
-                singular=singular,
-                conditioning=conditioning,
                 sign_strings=strings,
                 sign_matrix=np.asarray(f["signs/matrix"][()], dtype=np.int8),
                 coverage=np.asarray(summ["coverage"][()], dtype=float),
@@ -1111,6 +1135,8 @@ def read_map(path: str | os.PathLike) -> MapFile:
                 good_count=np.asarray(summ["good_count"][()], dtype=np.int64),
                 largest_share=np.asarray(summ["largest_share"][()], dtype=float),
                 n_tested=int(summ.attrs["n_tested"]),
+                n_reachable=n_reachable,
+                n_singular=n_singular,
                 attrs=attrs,
                 robot_yaml=attr_text(f.attrs["robot_yaml"]),
                 area_signs=np.asarray(f["areas/sign_index"][()], dtype=np.int64),

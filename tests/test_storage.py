@@ -187,6 +187,9 @@ def test_round_trip(reference):
     singular = kin.reachable & (kin.conditioning < 1e-3)
     np.testing.assert_array_equal(mf.singular.reshape(-1), singular)
     tested = kin.reachable & ~singular
+    assert (mf.n_reachable, mf.n_singular, mf.n_tested) == (
+        kin.reachable.sum(), singular.sum(), tested.sum()
+    )
     res = FakeEngine().test(kin.jacobian[tested], BOUNDS)
     for k in range(8):
         expected = np.zeros(len(poses), bool)
@@ -205,6 +208,18 @@ def test_round_trip(reference):
     assert list(mf.rank) == sorted(range(8), key=lambda k: (-mf.coverage[k], k))
     table = mf.area_table()
     assert table["size"].sum() == sum(mf.good(k).sum() for k in range(8))
+
+
+def test_maps_without_stored_pose_counts_are_counted(reference, tmp_path):
+    """Maps written before n_reachable / n_singular were stored: counted from the pose arrays."""
+    old = tmp_path / "old.areas.h5"
+    shutil.copy(reference, old)
+    with h5py.File(old, "a") as f:
+        del f["summary"].attrs["n_reachable"]
+        del f["summary"].attrs["n_singular"]
+    a, b = read_map(reference), read_map(old)
+    assert (b.n_reachable, b.n_singular) == (a.n_reachable, a.n_singular)
+    assert b.n_reachable == a.reachable.sum() and b.n_singular == a.singular.sum()
 
 
 def test_incomplete_file_refused_and_resume_matches(reference, tmp_path):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -118,9 +119,9 @@ def summary_text(mf, limit: int = 20) -> str:
     return format_summary(
         summary,
         mf.sign_strings,
-        n_poses=int(mf.reachable.size),
-        n_reachable=int(mf.reachable.sum()),
-        n_singular=int(mf.singular.sum()),
+        n_poses=math.prod(mf.shape),
+        n_reachable=mf.n_reachable,
+        n_singular=mf.n_singular,
         limit=limit,
     )
 
@@ -307,7 +308,7 @@ def areas(
     if mf.n_tested == 0:
         raise PoseError(
             f"no pose of the grid is reachable and non-singular: nothing was tested "
-            f"({int(mf.reachable.sum())} reachable, {int(mf.singular.sum())} singular; "
+            f"({mf.n_reachable} reachable, {mf.n_singular} singular; "
             f"the empty map is in {out}); check the workspace grid and --singular-threshold"
         )
     if capacity is not None:
