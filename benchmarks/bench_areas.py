@@ -1,6 +1,6 @@
 """Benchmarks of the anti-backlash maps: engines side by side, kinematics, HDF5, scaling, targets.
 
-    python benchmarks/bench_areas.py                     # everything (~10 min on 2 cores)
+    python benchmarks/bench_areas.py                     # everything (~3 min on 2 cores)
     python benchmarks/bench_areas.py --section engines   # one section: machine, engines,
                                   # kinematics, hdf5, solvers_cli, scaling, target
     python benchmarks/bench_areas.py --quick             # fewer poses, for a smoke test
@@ -450,11 +450,17 @@ def grid_options(points: tuple[int, ...]) -> list[str]:
     return out
 
 
+def rpmap_command() -> list[str]:
+    """The console script of this interpreter (a version manager's shim on PATH would add its own
+    start-up to every timing), else the one on PATH, else ``python -m rpmap``."""
+    beside = Path(sys.executable).with_name("rpmap")
+    rpmap = str(beside) if beside.exists() else shutil.which("rpmap")
+    return [rpmap] if rpmap else [sys.executable, "-m", "rpmap"]
+
+
 def run_cli(args: list[str], out: Path) -> dict:
     """Run ``rpmap areas`` in a subprocess: wall time, peak RSS (largest process), file size."""
-    rpmap = shutil.which("rpmap")
-    cmd = [rpmap] if rpmap else [sys.executable, "-m", "rpmap"]
-    cmd = [*cmd, "areas", *args, "-o", str(out), "-q"]
+    cmd = [*rpmap_command(), "areas", *args, "-o", str(out), "-q"]
     timer = shutil.which("time") or ("/usr/bin/time" if Path("/usr/bin/time").exists() else None)
     full = [timer, "-v", *cmd] if timer else cmd
     start = time.perf_counter()
@@ -466,14 +472,16 @@ def run_cli(args: list[str], out: Path) -> dict:
     match = re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr)
     if match:
         peak = int(match.group(1)) * 1024
-    return {"wall": wall, "peak": peak, "size": out.stat().st_size, "command": " ".join(cmd)}
+    shown = ["rpmap", "areas", *args, "-o", "OUT.h5", "-q"]  # as a user types it
+    return {"wall": wall, "peak": peak, "size": out.stat().st_size, "command": " ".join(shown)}
 
 
 def section_scaling(quick: bool) -> str:
     """Wall time, peak memory and file size against the number of poses; per-pose cost against n."""
     sizes = [(10, 10, 10, 1, 1, 1), (10, 10, 10, 10, 1, 1), (10, 10, 10, 10, 10, 1)]
     if not quick:  # beyond one finalize slab (2**20 poses) the peak memory must stay flat
-        sizes += [(10,) * 6, (20,) + (10,) * 5, (40,) + (10,) * 5]
+        sizes += [(10,) * 6, (20,) + (10,) * 5, (40,) + (10,) * 5, (80,) + (10,) * 5,
+                  (160,) + (10,) * 5]
     lines = [
         "| grid | poses | wall [s] | µs/pose | peak RSS [MB] | file [MB] |",
         "|---|---|---|---|---|---|",
@@ -575,9 +583,7 @@ def section_solvers_cli(quick: bool) -> str:
             out = Path(tmp) / f"{engine}.h5"
             extra = ["--engine", engine] + (["--solver", solver] if solver else [])
             res = run_cli([*base_args, *extra], out)
-            rpmap = shutil.which("rpmap")
-            cmd = [rpmap] if rpmap else [sys.executable, "-m", "rpmap"]
-            same = subprocess.run([*cmd, "compare", str(ref), str(out)], capture_output=True,
+            same = subprocess.run([*rpmap_command(), "compare", str(ref), str(out)], capture_output=True,
                                   text=True, check=False).returncode == 0
             extra_wall = res["wall"] - base["wall"]
             per_test = extra_wall / tests
