@@ -68,9 +68,9 @@ def main() -> None:
             return compute_trajectory(r, c, T_min=t)
 
         seconds, res = best_time(run, args.repeat)
-        from rpmap.forces.search import sign_text
+        from rpmap.signs import sign_string
 
-        chosen = sign_text(res.search.chosen, robot.n) if res.search.chosen is not None else "-"
+        chosen = sign_string(res.search.chosen, robot.n) if res.search.chosen is not None else "-"
         row = (
             f"| {label} | {robot.name} | {robot.n} | {robot.m} | {cycle.n_points} "
             f"| {res.search.feasible.size} | {chosen} | {seconds:.2f} "
