@@ -58,6 +58,7 @@ def machine() -> str:
         pass
     import h5py
     import joblib
+    import numba
     import scipy
 
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("?",) * 3
@@ -66,7 +67,8 @@ def machine() -> str:
             f"- CPU: {model}, {os.cpu_count()} logical cores",
             f"- load average at start: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}",
             f"- Python {platform.python_version()}, numpy {np.__version__}, scipy "
-            f"{scipy.__version__}, h5py {h5py.__version__}, joblib {joblib.__version__}",
+            f"{scipy.__version__}, numba {numba.__version__}, h5py {h5py.__version__}, "
+            f"joblib {joblib.__version__}",
             f"- command: `{' '.join([Path(sys.executable).name, *sys.argv])}`",
         ]
     )
