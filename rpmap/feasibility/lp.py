@@ -72,26 +72,6 @@ LP_FEASIBILITY_TOL = 1e-10
 
 LP_METHODS = ("highs", "highs-ds", "highs-ipm")
 
-
-@contextmanager
-def _stdout_silenced() -> Iterator[None]:
-    """File descriptor 1 to /dev/null for the block: HiGHS (1.16) prints its banner from the
-    constructor, before ``output_flag`` can be set, into the user's output (``rpmap areas …
-    > summary.txt``)."""
-    try:
-        sys.stdout.flush()
-        saved = os.dup(1)
-    except (OSError, ValueError):  # no usable fd 1 (closed, or a stream without one)
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-        yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-
 __all__ = ["GOOD", "NOT_GOOD", "UNDECIDED", "LPEngine", "BlockLP", "solve_lp_feasibility"]
 
 #: Columns (drives and elastic variables) of one block LP of :func:`solve_lp_block`: a pose's sign
@@ -160,6 +140,26 @@ def solve_lp_feasibility(
     if verify_point(A, T, lo, hi) or verify_point(A, polish_point(A, T, lo, hi), lo, hi):
         return GOOD
     return UNDECIDED
+
+
+@contextmanager
+def _stdout_silenced() -> Iterator[None]:
+    """File descriptor 1 to /dev/null for the block: HiGHS (1.16) prints its banner from the
+    constructor, before ``output_flag`` can be set, into the user's output (``rpmap areas …
+    > summary.txt``)."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):  # no usable fd 1 (closed, or a stream without one)
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 class BlockLP:
