@@ -228,7 +228,11 @@ def section_engines(quick: bool) -> str:
                 undecided = np.concatenate([undecided, batched[2]])
                 expected = np.concatenate([expected, expected])
             wrong = int(np.count_nonzero((goods != expected) & ~undecided))
-            equal = bool(np.array_equal(goods, expected)) and not undecided.any()
+            equal = (
+                batched is not None  # a solver that hangs batched is not a correct one
+                and bool(np.array_equal(goods, expected))
+                and not undecided.any()
+            )
             median = statistics.median(per_test)
             per_test_batched = batched[0] / (len(Js) * half) if batched else math.nan
             medians[(robot.name, kind, solver)] = (median, per_test_batched)
@@ -241,7 +245,10 @@ def section_engines(quick: bool) -> str:
                 f"{1e6 * per_test_batched:.1f} | {'yes' if equal else 'no'} | "
                 f"{int(undecided.sum()) // 2} | {wrong // 2} |"
             )
-        speedups.append((robot.name, best_qp / per_pose_fast, best_qp_batched / per_pose_fast))
+        speedups.append(  # NaN without a correct qp solver: never "met"
+            (robot.name, *(t / per_pose_fast if t < math.inf else math.nan
+                           for t in (best_qp, best_qp_batched)))
+        )
     out = ["\n".join(lines), ""]
     out.append(
         "Tests are (pose, canonical sign vector) pairs, 2^(n-1) per pose (s and −s are one "
@@ -260,7 +267,7 @@ def section_engines(quick: bool) -> str:
                f"≥ {TARGET_SPEEDUP:.0f}× |")
     out.append("|---|---|---|---|")
     for name, single, batched in speedups:
-        met = "met" if min(single, batched) >= TARGET_SPEEDUP else "not met"
+        met = "met" if single >= TARGET_SPEEDUP and batched >= TARGET_SPEEDUP else "not met"
         out.append(f"| {name} | {single:,.0f}× | {batched:,.0f}× | {met} |")
     for label, engine_kind, solver_name in [
         ("Default qp solver (piqp)", "qp", "piqp"),
