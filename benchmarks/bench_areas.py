@@ -336,7 +336,7 @@ def section_hdf5(quick: bool) -> str:
     """Writing a map file: chunk writes of the work file, and the finalize step (bit counts,
     area labels, summary, final file) timed and its peak memory measured in a fresh process."""
     from rpmap.grid import make_axis
-    from rpmap.storage import ChunkResult, MapHeader, create_map, slab_rows
+    from rpmap.io.areas import ChunkResult, MapHeader, create_map, slab_rows
 
     shapes = [(10, 10, 10, 10, 1, 1), (10, 10, 10, 10, 10, 1), (10,) * 6]
     if not quick:
@@ -347,7 +347,7 @@ def section_hdf5(quick: bool) -> str:
     # loading the cached kernels) timed apart
     finalize_script = (
         "import sys, time, h5py, numpy as np\n"
-        "from rpmap.storage import _header_from_attrs, resume_map\n"
+        "from rpmap.io.areas import _header_from_attrs, resume_map\n"
         "start = time.perf_counter()\n"
         "from rpmap.areas import label_areas_fast\n"
         "label_areas_fast(np.ones((2, 2), bool), (False, False))\n"

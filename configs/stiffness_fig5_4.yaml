@@ -9,7 +9,7 @@
 # With 4 drives and 2 DOF the equalities of task 4.1.2.3 (max-isotropic) are square: nothing is
 # left to maximise and it equals `isotropic`; imposed on K_X including K_Xp it is infeasible with
 # 10 N·m everywhere, imposed on K_Xa alone (--condition-on active) its k_a11 is small (mean |k_a11|
-# ≈ 6 N/m here). This config therefore runs `max-k11` (maximise k_11 under equilibrium and the
+# 4.15 N/m over the 1 042 poses solved within T_max, 250 of 1 292 infeasible; 6.4 N/m without T_max). This config therefore runs `max-k11` (maximise k_11 under equilibrium and the
 # torque limits only), which lands near the thesis's value; run both and compare.
 # The grid is the robot file's workspace (x, y from −0.1 to 0.6 m, 36 × 36): the thesis's grid
 # is not given. report_gear_scale prints the 10:1 gear means as the thesis computes them.

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-BoolArray = npt.NDArray[np.bool_]
-IntArray = npt.NDArray[np.int64]
+from rpmap._typing import IntArray
+from rpmap.signs import fixed_signs_text
 
 
 def _find(parent: np.ndarray, i: int) -> int:
@@ -277,6 +277,7 @@ def format_summary(
     n_reachable: int,
     n_singular: int,
     limit: int = 20,
+    fixed_signs: npt.ArrayLike | None = None,
 ) -> str:
     """Plain-text summary table of a map, the best-covered sign vectors first.
 
@@ -284,6 +285,9 @@ def format_summary(
     ----------
     limit
         At most this many sign vectors with any good pose are listed (0: all).
+    fixed_signs
+        Shape (n,): the drives' fixed signs (+1, −1; 0 free), None: all free. With fixed signs
+        the count is of the admissible sign vectors, and a line names the fixed drives.
     """
     lines = [
         f"poses: {n_poses}   reachable: {n_reachable}   singular: {n_singular}   "
@@ -291,7 +295,15 @@ def format_summary(
     ]
     n_with = int(np.count_nonzero(summary.good_count))
     n_signs = len(sign_strings)
-    lines.append(f"sign vectors with a good pose: {n_with} of {n_signs}")
+    if fixed_signs is not None and np.any(fixed_signs):
+        n_free = int(np.count_nonzero(np.asarray(fixed_signs) == 0))
+        lines.append(
+            f"fixed signs: {fixed_signs_text(fixed_signs)} ('*' free); "
+            f"admissible sign vectors: {2**n_free}"
+        )
+        lines.append(f"sign vectors with a good pose: {n_with} of {2**n_free} admissible")
+    else:
+        lines.append(f"sign vectors with a good pose: {n_with} of {n_signs}")
     width = max(4, max((len(s) for s in sign_strings), default=4))
     header = (
         f"{'rank':>4}  {'sign':<{width}}  {'coverage':>9}  {'areas':>6}  {'largest':>9}  "

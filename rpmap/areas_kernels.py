@@ -1,7 +1,7 @@
-"""Compiled kernels (numba) behind :mod:`rpmap.areas` and the map finalize step of :mod:`rpmap.storage`.
+"""Compiled kernels (numba) behind :mod:`rpmap.areas` and the map finalize of :mod:`rpmap.io.areas`.
 
 Imported lazily (numba takes a while to import): nothing outside :mod:`rpmap.areas` and
-:mod:`rpmap.storage` imports this module. Every kernel is ``nogil`` so that callers may run
+:mod:`rpmap.io.areas` imports this module. Every kernel is ``nogil`` so that callers may run
 several at once in threads. The pure-scipy :func:`rpmap.areas.label_areas` is the tested
 reference of :func:`label_cells`.
 

@@ -59,10 +59,11 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from rpmap._typing import FloatArray
 from rpmap.errors import PoseError, RpmapError
+from rpmap.feasibility import DriveBounds
 from rpmap.feasibility.facets import generalised_cross
-
-FloatArray = npt.NDArray[np.float64]
+from rpmap.robot import Robot
 
 #: An (m-1)-subset of generators spans no facet when the norm of its generalised cross product
 #: is below this times the product of the generators' norms (the sines of the angles between
@@ -78,17 +79,19 @@ __all__ = [
     "BLOCK_ENTRIES",
     "DEGENERATE_SUBSET_TOLERANCE",
     "RANK_TOLERANCE",
+    "CapacityOptions",
     "CapacityResult",
     "LoadSet",
     "best_signs",
     "capacity_attrs",
     "capacity_for_chunk",
     "capacity_margin",
+    "check_load",
+    "check_weights",
     "effective_upper_bounds",
     "evaluate_capacity",
     "facet_normals",
     "generalised_cross",
-    "map_capacity",
     "margin_unit",
 ]
 
@@ -119,6 +122,22 @@ class LoadSet:
             "ball": float(self.ball),
             "box": None if self.box is None else np.asarray(self.box, dtype=float).tolist(),
         }
+
+
+@dataclass(frozen=True)
+class CapacityOptions:
+    """What a map computes capacity margins for (``rpmap areas --capacity``, ``rpmap capacity``).
+
+    Attributes
+    ----------
+    load
+        The loads to support (None: none, F = 0).
+    weights
+        Shape (m,): weights of the load norm (None: unit weights).
+    """
+
+    load: LoadSet | None = None
+    weights: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -156,12 +175,14 @@ def effective_upper_bounds(T_min: npt.ArrayLike, T_max: npt.ArrayLike) -> FloatA
     RpmapError
         For bounds :class:`rpmap.feasibility.DriveBounds` refuses.
     """
-    from rpmap.feasibility import DriveBounds
 
-    return np.asarray(DriveBounds(T_min, T_max).T_max_eff, dtype=float)
+    bounds = DriveBounds(np.asarray(T_min, dtype=np.float64), np.asarray(T_max, dtype=np.float64))
+    return np.asarray(bounds.T_max_eff, dtype=np.float64)
 
 
-def _check_weights(weights: npt.ArrayLike | None, m: int) -> FloatArray:
+def check_weights(weights: npt.ArrayLike | None, m: int) -> FloatArray:
+    """Shape (m,): the load-norm weights (None: ones; one value: all equal); raises PoseError
+    unless finite and > 0."""
     if weights is None:
         return np.ones(m)
     w = np.asarray(weights, dtype=float).reshape(-1)
@@ -174,10 +195,11 @@ def _check_weights(weights: npt.ArrayLike | None, m: int) -> FloatArray:
     return w
 
 
-def _check_load(
+def check_load(
     load: LoadSet | npt.ArrayLike | None, P: int, m: int
 ) -> tuple[FloatArray, float, FloatArray]:
-    """(F (P, m), ball radius, box half-widths (m,)) in load units."""
+    """(F (P, m), ball radius, box half-widths (m,)) in load units; raises PoseError for a
+    wrong shape, non-finite or negative values."""
     if load is None:
         load = LoadSet()
     elif not isinstance(load, LoadSet):
@@ -186,7 +208,7 @@ def _check_load(
     if F.ndim == 1:
         F = np.broadcast_to(F, (P, F.size))
     if F.shape != (P, m):
-        raise PoseError(f"load F must have shape ({m},) or ({P}, {m}), got {np.shape(load.F)}")
+        raise PoseError(f"load F must have shape ({m},) or ({P}, {m}), got {F.shape}")
     if not np.all(np.isfinite(F)):
         raise PoseError("load F must be finite")
     ball = float(load.ball)
@@ -337,8 +359,8 @@ def capacity_margin(
     T_hi = effective_upper_bounds(T_min, T_max)
     mid = 0.5 * (T_min + T_hi)
     half = 0.5 * (T_hi - T_min)
-    w = _check_weights(weights, m)
-    F, ball, box = _check_load(load, P, m)
+    w = check_weights(weights, m)
+    F, ball, box = check_load(load, P, m)
 
     G = J * w[None, None, :]  # weighted generators with s = +1: g_i = diag(w) J⁺_i
     margin = np.full((P, len(s)), np.inf)
@@ -419,7 +441,7 @@ def margin_unit(
 
 
 def capacity_for_chunk(
-    robot: object,
+    robot: Robot,
     jacobians: npt.ArrayLike,
     signs: npt.ArrayLike,
     load: LoadSet | npt.ArrayLike | None = None,
@@ -428,7 +450,7 @@ def capacity_for_chunk(
     T_min: npt.ArrayLike | None = None,
     T_max: npt.ArrayLike | None = None,
 ) -> dict[str, np.ndarray]:
-    """Capacity datasets of one chunk of a map, ready to store (called from :mod:`rpmap.batch`).
+    """Capacity datasets of one chunk of a map, ready to store (called from :mod:`rpmap.jobs`).
 
     Parameters
     ----------
@@ -437,7 +459,8 @@ def capacity_for_chunk(
     jacobians
         Shape (P, n, m): J⁺ at the chunk's poses; rows of untested poses may be NaN.
     signs
-        Shape (S, n) int8 sign matrix.
+        Shape (S, n) int8 sign matrix; rows that disagree with ``robot.fixed_signs`` (a
+        cable's +1) get margin NaN.
     load, weights
         As :func:`capacity_margin`.
     tested
@@ -466,8 +489,13 @@ def capacity_for_chunk(
     if load is not None and load.F is not None and np.ndim(load.F) == 2:
         load = LoadSet(F=np.asarray(load.F)[tested], ball=load.ball, box=load.box)
     margin = np.full((P, S), np.nan)
-    if tested.any():
-        margin[tested] = capacity_margin(J[tested], signs, T_min, T_max, load, weights)
+    fixed = np.asarray(getattr(robot, "fixed_signs", np.zeros(J.shape[1])), dtype=np.int8)
+    # sign vectors that disagree with a fixed drive sign are not evaluated (margin NaN)
+    allowed = np.all((fixed == 0) | (np.asarray(signs) == fixed), axis=1)
+    if tested.any() and allowed.any():
+        margin[np.ix_(tested, allowed)] = capacity_margin(
+            J[tested], np.asarray(signs)[allowed], T_min, T_max, load, weights
+        )
     best, best_margin = best_signs(margin)
     return {
         "margin": margin.astype(np.float32),
@@ -502,7 +530,7 @@ def capacity_attrs(
     load, weights
         As given to :func:`capacity_margin` (None: no load, unit weights).
     """
-    w = _check_weights(weights, len(angular))
+    w = check_weights(weights, len(angular))
     return {
         "unit": margin_unit(tuple(angular), w),
         "weights": w,
@@ -513,114 +541,3 @@ def capacity_attrs(
             "RANK_TOLERANCE": RANK_TOLERANCE,
         },
     }
-
-
-def map_capacity(
-    robot: object,
-    axes: tuple,
-    out_path: str,
-    load: LoadSet | npt.ArrayLike | None = None,
-    weights: npt.ArrayLike | None = None,
-    T_min: npt.ArrayLike | None = None,
-    T_max: npt.ArrayLike | None = None,
-    singular_threshold: float = 1e-3,
-    chunk_size: int | None = None,
-    command: str = "",
-    progress: bool = False,
-) -> object:
-    """Capacity margins of every sign vector over a grid, written to a capacity file.
-
-    Serial, chunk by chunk (memory bounded by the chunk); for the map and the capacity in one
-    parallel run use ``rpmap areas --capacity``. Unreachable and singular poses (conditioning
-    σ_min/σ_max of J⁺ below ``singular_threshold``, as in the areas maps) are not evaluated.
-
-    Parameters
-    ----------
-    robot
-        :class:`rpmap.robot.Robot`.
-    axes
-        Grid axes (:func:`rpmap.grid.build_axes`).
-    out_path
-        The capacity file (layout in :mod:`rpmap.storage_capacity`).
-    load, weights
-        As :func:`capacity_margin`.
-    T_min, T_max
-        Drive bounds (n,) overriding the robot's.
-
-    Returns
-    -------
-    rpmap.storage_capacity.CapacityFile
-        The file read back.
-    """
-    from rpmap.feasibility import MAX_FORCE_RATIO
-    from rpmap.grid import DEFAULT_CHUNK_SIZE, count_chunks, grid_shape, poses_of_chunk
-    from rpmap.kinematics import evaluate_kinematics
-    from rpmap.signs import sign_matrix, sign_string
-    from rpmap.storage_capacity import CapacityWriter, read_capacity
-
-    n, m = int(robot.n), int(robot.m)
-    T_min = np.asarray(robot.T_min if T_min is None else T_min, dtype=float)
-    T_max = np.asarray(robot.T_max if T_max is None else T_max, dtype=float)
-    T_hi = effective_upper_bounds(T_min, np.broadcast_to(T_max, T_min.shape))
-    w = _check_weights(weights, m)
-    if load is not None and not isinstance(load, LoadSet):
-        load = LoadSet(F=np.asarray(load, dtype=float))
-    F, ball, box = _check_load(load, 1, m)
-    load = LoadSet(F=F[0], ball=ball, box=box)
-    chunk_size = int(chunk_size or DEFAULT_CHUNK_SIZE)
-    shape = grid_shape(axes)
-    P = math.prod(shape)
-    signs = sign_matrix(n)
-    root_attrs = {
-        "command": command,
-        "robot_name": str(robot.name),
-        "robot_path": str(getattr(robot, "source", "")),
-        "robot_yaml": str(getattr(robot, "text", "")),
-        "n": n,
-        "m": m,
-        "n_signs": 2**n,
-        "T_min": T_min,
-        "T_max": np.broadcast_to(T_max, T_min.shape).copy(),
-        "T_max_eff": T_hi,
-        "max_force_ratio": float(MAX_FORCE_RATIO),
-        "singular_threshold": float(singular_threshold),
-        "chunk_size": chunk_size,
-    }
-    margin_attrs = capacity_attrs(tuple(robot.angular), load, w)
-    writer = CapacityWriter(
-        out_path, root_attrs, axes, signs, [sign_string(k, n) for k in range(2**n)], margin_attrs
-    )
-    try:
-        n_chunks = count_chunks(P, chunk_size)
-        bar = None
-        if progress:
-            import sys
-
-            from tqdm import tqdm
-
-            bar = tqdm(
-                total=n_chunks,
-                unit="chunk",
-                file=sys.stderr,
-                disable=not sys.stderr.isatty(),
-                desc=f"{robot.name} capacity",
-            )
-        for k in range(n_chunks):
-            poses = poses_of_chunk(axes, chunk_size, k)
-            kin = evaluate_kinematics(robot, poses, hessians=False)
-            reachable = np.asarray(kin.reachable, dtype=bool)
-            conditioning = np.where(reachable, np.nan_to_num(kin.conditioning), 0.0)
-            singular = reachable & (conditioning < singular_threshold)
-            tested = reachable & ~singular
-            chunk = capacity_for_chunk(
-                robot, kin.jacobian, signs, load, w, tested=tested, T_min=T_min, T_max=T_max
-            )
-            writer.write_chunk(k * chunk_size, reachable, singular, conditioning, chunk)
-            if bar is not None:
-                bar.update(1)
-        if bar is not None:
-            bar.close()
-        path = writer.finalize()
-    finally:
-        writer.close()
-    return read_capacity(path)

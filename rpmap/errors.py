@@ -7,6 +7,15 @@ class RpmapError(Exception):
     """Root of every error that is the user's to fix (bad input, foreign file, refused run)."""
 
 
+class InputFileError(RpmapError):
+    """An input file cannot be read as text: missing, special, too large or not UTF-8."""
+
+    def __init__(self, path: str, message: str) -> None:
+        self.path = path
+        self.message = message
+        super().__init__(f"{path}: {message}")
+
+
 class RobotFileError(RpmapError):
     """A robot (or cycle) description is malformed: names the file, the key path and the value."""
 
@@ -28,3 +37,12 @@ class ResultFileError(RpmapError):
 
 class SolverError(RpmapError):
     """A solver is missing or refused the problem."""
+
+
+class OutputFileError(RpmapError):
+    """An output cannot be written, or would overwrite an input: names the path and the cause."""
+
+    def __init__(self, path: str, message: str) -> None:
+        self.path = path
+        self.message = message
+        super().__init__(f"{path}: {message}")

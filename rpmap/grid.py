@@ -13,7 +13,8 @@ is angular and its values cover exactly one full turn on a uniform step. Two spe
 - end point duplicated: ``-180:180:37`` — the last value equals the first modulo 360°, so it is the
   same pose twice; the duplicate end point is **dropped** (36 values remain) and the axis wraps.
 
-Any other angular axis (a partial turn, or one value) does not wrap. Angles are radians inside the
+Any other angular axis (a partial turn, or one value) does not wrap. Two values one turn apart
+(``0:360:2``) are refused: both are the same pose, and dropping one leaves nothing to wrap. Angles are radians inside the
 library and degrees on the command line and in map files.
 """
 
@@ -23,20 +24,35 @@ import math
 import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
 
+from rpmap._typing import FloatArray
 from rpmap.errors import PoseError
-
-FloatArray = npt.NDArray[np.float64]
 
 FULL_TURN = 2.0 * math.pi
 # Relative tolerance (of one full turn) for "the last value repeats the first modulo 360°" and for
 # "num steps make exactly one turn". Grids typed in degrees are exact to ~1e-15 turn.
 WRAP_TOLERANCE = 1e-9
+#: Most values on one grid axis (``--grid``; the robot file's workspace has the same limit).
+MAX_AXIS_POINTS = 100_000
+#: Most poses in one grid: beyond it the per-pose arrays alone cannot be allocated. ``--force``,
+#: which overrides the disk-space and run-time estimates, does not override this.
+MAX_GRID_POSES = 2**31
 # Default number of poses per chunk: the unit of work for a worker, of progress and of --resume.
 DEFAULT_CHUNK_SIZE = 1024
+
+
+class WorkspaceAxis(Protocol):
+    """What :func:`build_axes` reads of a workspace axis (:class:`rpmap.robot.GridAxis`)."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def values(self) -> npt.ArrayLike: ...
 
 _OVERRIDE_RE = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*=\s*([^:]+):([^:]+):([^:]+)\s*$")
 
@@ -89,7 +105,8 @@ def make_axis(name: str, values: npt.ArrayLike, angular: bool) -> MapAxis:
     Raises
     ------
     PoseError
-        If the values are empty, not finite or not strictly increasing.
+        If the values are empty, not finite or not strictly increasing, span more than one
+        turn, or have first and last values one turn apart without a uniform step of ≥ 3 values.
     """
     v = np.asarray(values, dtype=float).reshape(-1)
     if v.size == 0:
@@ -112,6 +129,12 @@ def make_axis(name: str, values: npt.ArrayLike, angular: bool) -> MapAxis:
             wraps = True
         elif v[-1] - v[0] > FULL_TURN + tol:
             raise PoseError(f"grid axis {name!r} spans more than one full turn")
+        elif abs((v[-1] - v[0]) - FULL_TURN) <= tol:
+            # e.g. [0, 360, 2]: the end point would be dropped, leaving no turn to wrap
+            raise PoseError(
+                f"grid axis {name!r}: its first and last values are the same angle (one full "
+                "turn apart); give at least 3 values on a uniform step for a full turn"
+            )
     return MapAxis(name=name, values=v, angular=bool(angular), wraps=wraps)
 
 
@@ -132,7 +155,8 @@ def parse_grid_override(text: str) -> tuple[str, float, float, int]:
     Raises
     ------
     PoseError
-        If the text is malformed, num < 1, or lo > hi (lo == hi needs num == 1).
+        If the text is malformed, num < 1 or num > :data:`MAX_AXIS_POINTS`, or lo > hi
+        (lo == hi needs num == 1).
     """
     match = _OVERRIDE_RE.match(text)
     if match is None:
@@ -145,6 +169,8 @@ def parse_grid_override(text: str) -> tuple[str, float, float, int]:
         raise PoseError(f"--grid {text!r}: LO and HI must be numbers, NUM an integer") from e
     if num < 1:
         raise PoseError(f"--grid {text!r}: NUM must be >= 1, got {num}")
+    if num > MAX_AXIS_POINTS:
+        raise PoseError(f"--grid {text!r}: NUM must be <= {MAX_AXIS_POINTS}, got {num}")
     if not (math.isfinite(lo) and math.isfinite(hi)):
         raise PoseError(f"--grid {text!r}: LO and HI must be finite")
     if num == 1 and lo != hi:
@@ -159,7 +185,7 @@ def parse_grid_override(text: str) -> tuple[str, float, float, int]:
 def build_axes(
     coordinates: Sequence[str],
     angular: Sequence[bool],
-    workspace: Sequence[object],
+    workspace: Sequence[WorkspaceAxis],
     overrides: Sequence[str] = (),
 ) -> tuple[MapAxis, ...]:
     """Grid axes for a map: the robot's workspace, with ``--grid`` overrides applied.
@@ -179,7 +205,8 @@ def build_axes(
     Raises
     ------
     PoseError
-        For an unknown coordinate, a coordinate given twice, or one without any values.
+        For an unknown coordinate, a coordinate given twice, one without any values, ``_deg``
+        on a length, or more than :data:`MAX_GRID_POSES` poses.
     """
     coords = list(coordinates)
     values: dict[str, np.ndarray] = {}
@@ -197,14 +224,27 @@ def build_axes(
             )
         if name in seen:
             raise PoseError(f"--grid: coordinate {name!r} given twice")
+        is_angular = bool(angular[coords.index(name)])
+        typed = _OVERRIDE_RE.match(text)  # parse_grid_override accepted the text
+        if not is_angular and typed is not None and typed.group(1).endswith("_deg"):
+            raise PoseError(
+                f"--grid {text!r}: {name} is a length, in m, not an angle; "
+                f"write {name}=LO:HI:NUM in m"
+            )
         seen.add(name)
         v = np.linspace(lo, hi, num)
-        values[name] = np.radians(v) if angular[coords.index(name)] else v
+        values[name] = np.radians(v) if is_angular else v
     axes = []
     for name, is_angular in zip(coords, angular, strict=True):
         if name not in values:
             raise PoseError(f"no grid for coordinate {name!r}: give --grid {name}=LO:HI:NUM")
         axes.append(make_axis(name, values[name], bool(is_angular)))
+    n_poses = math.prod(grid_shape(axes))
+    if n_poses > MAX_GRID_POSES:
+        raise PoseError(
+            f"the grid has {n_poses:.4g} poses ({' x '.join(map(str, grid_shape(axes)))}), "
+            f"more than {MAX_GRID_POSES} (2^31): use fewer points per axis"
+        )
     return tuple(axes)
 
 

@@ -18,8 +18,11 @@ from rpmap.errors import PoseError
 __all__ = [
     "INDEX_RULE",
     "MAX_DRIVES",
+    "admissible_indices",
+    "admissible_mask",
     "canonical_index",
     "expand_canonical",
+    "fixed_signs_text",
     "mirror_index",
     "parse_sign",
     "sign_index",
@@ -153,3 +156,38 @@ def expand_canonical(half: npt.ArrayLike) -> np.ndarray:
     """
     half = np.asarray(half)
     return np.concatenate([half, half[..., ::-1]], axis=-1)
+
+
+def check_fixed_signs(fixed_signs: npt.ArrayLike) -> npt.NDArray[np.int8]:
+    """Fixed drive signs as (n,) int8 with entries +1, −1 or 0 (free); PoseError otherwise."""
+    fixed = np.asarray(fixed_signs)
+    if fixed.ndim != 1 or not np.all(np.isin(fixed, (-1, 0, 1))):
+        raise PoseError(f"fixed signs must be a vector of +1, -1 or 0 entries, got {fixed!r}")
+    _check_n(fixed.shape[0])
+    return fixed.astype(np.int8)
+
+
+def admissible_mask(fixed_signs: npt.ArrayLike) -> npt.NDArray[np.bool_]:
+    """Shape (2**n,) bool: the sign vectors that agree with the fixed signs (n,) (+1, −1, or 0
+    for a free drive); all True when every drive is free. A robot with f fixed drives has
+    2**(n−f) admissible sign vectors; a pure cable robot has one, all '+'."""
+    fixed = check_fixed_signs(fixed_signs)
+    n = fixed.shape[0]
+    k = np.arange(2**n, dtype=np.int64)
+    minus = drive_bits(n)[fixed < 0]  # bits that must be set ('-')
+    plus = drive_bits(n)[fixed > 0]  # bits that must be clear ('+')
+    must_set = np.int64(minus.sum()) if minus.size else np.int64(0)
+    must_clear = np.int64(plus.sum()) if plus.size else np.int64(0)
+    return ((k & must_set) == must_set) & ((k & must_clear) == 0)
+
+
+def admissible_indices(fixed_signs: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    """Sorted indices (2**(n−f),) of the sign vectors admissible under the fixed signs (n,)."""
+    return np.flatnonzero(admissible_mask(fixed_signs)).astype(np.int64)
+
+
+def fixed_signs_text(fixed_signs: npt.ArrayLike) -> str:
+    """The fixed signs as one string, '+'/'-' for fixed drives and '*' for free ones
+    (``'++*'``): how files and plots say which drives are fixed."""
+    fixed = check_fixed_signs(fixed_signs)
+    return "".join({1: "+", -1: "-", 0: "*"}[int(s)] for s in fixed)

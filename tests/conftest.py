@@ -2,10 +2,19 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
+from hypothesis import settings
+
+# CI (CI=true) runs the property tests on hypothesis's derandomized examples: a submission is judged
+# on a fixed sample, and new random examples are explored by every local run.
+settings.register_profile("ci", derandomize=True, database=None)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 ROOT = Path(__file__).resolve().parent.parent
 ROBOTS = ROOT / "robots"
@@ -20,3 +29,17 @@ def rng() -> np.random.Generator:
 @pytest.fixture(params=SHIPPED)
 def shipped_robot_path(request) -> Path:
     return ROBOTS / f"{request.param}.yaml"
+
+
+def resolve_references(f: h5py.File, value):
+    """An HDF5 attribute value with each object reference replaced by the path of the object it
+    points to (the dimension-scale attrs DIMENSION_LIST and REFERENCE_LIST hold references, and
+    h5py compares references by identity, so two files are compared by what they point to)."""
+    if isinstance(value, h5py.Reference):
+        return f[value].name if value else None
+    if isinstance(value, np.ndarray) and value.dtype.names:
+        return [tuple(resolve_references(f, x) for x in row.item()) for row in value.reshape(-1)]
+    if isinstance(value, np.ndarray) and value.dtype.kind == "O":
+        if any(isinstance(x, h5py.Reference | np.ndarray) for x in value.reshape(-1)):
+            return [resolve_references(f, x) for x in value.reshape(-1)]
+    return value

@@ -13,7 +13,8 @@ import pytest
 from click.testing import CliRunner
 
 from rpmap.cli import main
-from rpmap.storage import VOLATILE_ATTRS
+from rpmap.io.areas import VOLATILE_ATTRS
+from tests.conftest import resolve_references
 
 distributed = pytest.importorskip(
     "dask.distributed", reason='the dask backend needs pip install "rpmap[dask]"'
@@ -41,7 +42,7 @@ def h5_contents(path: Path) -> dict:
             if isinstance(obj, h5py.Dataset):
                 out[name] = (obj.dtype.str, obj.shape, obj[()].tobytes())
                 for key, value in obj.attrs.items():
-                    out[f"{name}@{key}"] = np.asarray(value).tolist()
+                    out[f"{name}@{key}"] = np.asarray(resolve_references(f, value)).tolist()
 
         f.visititems(visit)
     return out

@@ -12,7 +12,7 @@ import pytest
 from click.testing import CliRunner
 
 from rpmap.cli import main
-from rpmap.storage import partial_path, read_map
+from rpmap.io.areas import partial_path, read_map
 
 ROBOTS = Path(__file__).resolve().parent.parent / "robots"
 PLANAR_4RR = ROBOTS / "planar_4rr.yaml"
@@ -118,9 +118,9 @@ def test_interrupt_then_resume_via_cli(small_map, tmp_path, monkeypatch):
     result = invoke([*args, "--resume"])
     assert result.exit_code == 2 and "nothing to resume" in result.output
 
-    import rpmap.batch
+    import rpmap.jobs.areas
 
-    real = rpmap.batch.CompiledEvaluate.__call__
+    real = rpmap.jobs.areas.CompiledEvaluate.__call__
     calls = []
 
     def interrupted(self, robot, poses):
@@ -129,13 +129,13 @@ def test_interrupt_then_resume_via_cli(small_map, tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return real(self, robot, poses)
 
-    monkeypatch.setattr(rpmap.batch.CompiledEvaluate, "__call__", interrupted)
+    monkeypatch.setattr(rpmap.jobs.areas.CompiledEvaluate, "__call__", interrupted)
     result = invoke([*args, "-j", "1"])  # -j 1 runs in this process, so the patch applies
     assert result.exit_code == 130 and "--resume" in result.output
     assert partial_path(again).exists() and not again.exists()
     result = invoke(["compare", out, again])
     assert result.exit_code == 2 and "not completed" in result.output
-    monkeypatch.setattr(rpmap.batch.CompiledEvaluate, "__call__", real)
+    monkeypatch.setattr(rpmap.jobs.areas.CompiledEvaluate, "__call__", real)
     result = invoke(["areas", PLANAR_4RR, *SMALL, "-q", "-j", "2", "-o", again, "--resume"])
     assert result.exit_code == 0, result.output
     assert not partial_path(again).exists()

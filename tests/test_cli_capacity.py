@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import h5py
@@ -14,10 +19,11 @@ from rpmap.capacity import LoadSet, capacity_margin
 from rpmap.cli import main
 from rpmap.errors import ResultFileError
 from rpmap.grid import build_axes, poses_of_chunk
+from rpmap.io.capacity import read_capacity
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import load_robot
 from rpmap.signs import sign_matrix
-from rpmap.storage_capacity import read_capacity
+from tests.conftest import resolve_references
 
 ROOT = Path(__file__).resolve().parent.parent
 PLANAR_3RR = ROOT / "robots" / "planar_3rr.yaml"
@@ -185,8 +191,8 @@ def test_capacity_group_in_an_areas_map_agrees_with_its_good_bits(tmp_path):
     """What ``rpmap areas --capacity`` will store: /capacity beside the map, readable by
     read_capacity; at no load, margin > 0 exactly where the map says good."""
     from rpmap.capacity import capacity_for_chunk, margin_unit
-    from rpmap.storage import read_map
-    from rpmap.storage_capacity import create_capacity_group, write_capacity_rows
+    from rpmap.io.areas import read_map
+    from rpmap.io.capacity import create_capacity_group, write_capacity_rows
 
     areas = tmp_path / "a.h5"
     grid = ["--grid", "x=-0.4:0.4:17", "--grid", "y=-0.4:0.4:15"]
@@ -225,7 +231,7 @@ def test_capacity_group_in_an_areas_map_agrees_with_its_good_bits(tmp_path):
 def test_areas_with_capacity_stores_margins_that_agree_with_the_good_bits(tmp_path):
     """``rpmap areas --capacity``: margin > 0 at no load exactly where the sign vector is good,
     and a resumed run with another --load is refused."""
-    from rpmap.storage import read_map
+    from rpmap.io.areas import read_map
 
     robot = Path(__file__).resolve().parent.parent / "robots" / "planar_3rr.yaml"
     out = tmp_path / "m.h5"
@@ -239,3 +245,125 @@ def test_areas_with_capacity_stores_margins_that_agree_with_the_good_bits(tmp_pa
         assert np.array_equal(mf.good(k)[tested], margin[tested] > 0)
     refused = CliRunner().invoke(main, [*args, "--load", "1,2", "-q"])
     assert refused.exit_code == 2 and "--capacity" in refused.output
+
+
+# ------------------------------------------------------------------------------------------------
+# the chunk runner: -j independence, kill and --resume
+
+KILL_GRID = ["--grid", "x=0.1:0.5:41", "--grid", "y=0.1:0.5:41", "--grid", "psi=-20:20:5"]
+
+
+def datasets_and_attrs(path: Path) -> tuple[dict[str, np.ndarray], dict[str, object]]:
+    """Every dataset's values (object strings as str) and the root attrs but the volatile ones."""
+    data: dict[str, np.ndarray] = {}
+    with h5py.File(path, "r") as f:
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                data[name] = np.asarray(obj.asstr()[()] if obj.dtype.kind == "O" else obj[()])
+                for key, value in obj.attrs.items():
+                    # dimension-scale attrs hold object references: compare what they point to
+                    resolved = resolve_references(f, value)
+                    data[f"{name}@{key}"] = (
+                        np.asarray(resolved, dtype=object)
+                        if isinstance(resolved, list)
+                        else np.asarray(value)
+                    )
+
+        f.visititems(visit)
+        attrs = {
+            k: np.asarray(v).tolist()
+            for k, v in f.attrs.items()
+            if k not in ("started", "created", "finished", "command")
+        }
+    return data, attrs
+
+
+def assert_same_capacity_files(a: Path, b: Path) -> None:
+    data_a, attrs_a = datasets_and_attrs(a)
+    data_b, attrs_b = datasets_and_attrs(b)
+    assert sorted(data_a) == sorted(data_b)
+    for name, value in data_a.items():
+        other = data_b[name]
+        assert value.dtype == other.dtype and value.shape == other.shape, name
+        if value.dtype.kind == "f":
+            assert np.array_equal(value, other, equal_nan=True), name
+        else:
+            assert np.array_equal(value, other), name
+    assert attrs_a == attrs_b
+
+
+def test_two_jobs_write_the_same_file_as_one(tmp_path):
+    args = ["capacity", CROSSHEAD, "--grid", "x=0.1:0.5:9", "--grid", "y=0.1:0.5:7"]
+    args += ["--grid", "psi=-20:20:3", "--load", "0,-20,0", "--chunk-size", "7", "-q"]
+    one, two = tmp_path / "one.h5", tmp_path / "two.h5"
+    assert invoke([*args, "-j", "1", "-o", one]).exit_code == 0
+    assert invoke([*args, "-j", "2", "-o", two]).exit_code == 0
+    assert_same_capacity_files(one, two)
+    cf = read_capacity(two)
+    assert np.isfinite(cf.best_margin).sum() > 0 and cf.attrs["chunk_size"] == 7
+
+
+def _capacity_command(out: Path, *extra: str) -> list[str]:
+    return [
+        sys.executable, "-m", "rpmap", "capacity", str(CROSSHEAD), *KILL_GRID, "--load", "0,-20,0",
+        "--chunk-size", "64", "-j", "1", "-q", "-o", str(out), *extra,
+    ]
+
+
+def test_sigkill_leaves_no_accepted_file_and_resume_equals_an_uninterrupted_run(tmp_path):
+    out = tmp_path / "killed.capacity.h5"
+    work = Path(f"{out}.partial")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}  # the subprocess imports this checkout
+    proc = subprocess.Popen(
+        _capacity_command(out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT,
+        env=env,
+    )
+    done = 0
+    deadline = time.monotonic() + 60
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if work.exists():
+                try:  # read the work file while it is written (no lock: we only peek)
+                    with h5py.File(work, "r", locking=False) as f:
+                        done = int(np.count_nonzero(f["work/chunk_done"][()]))
+                except (OSError, KeyError):
+                    pass
+                if done >= 3:
+                    break
+            time.sleep(0.01)
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        proc.stderr.close()
+    assert done >= 3, "the run finished or wrote no chunk before it could be killed"
+    assert not out.exists() and work.exists()
+    with h5py.File(work, "r") as f:
+        chunk_done = f["work/chunk_done"][()]
+    assert 3 <= chunk_done.sum() < chunk_done.size
+    for path in (out, work):  # no reader accepts what the killed run left
+        with pytest.raises(ResultFileError, match="not completed"):
+            read_capacity(path)
+    result = CliRunner().invoke(main, ["plot", "capacity", str(out), "-o", str(tmp_path / "k.png")])
+    assert result.exit_code == 2 and "not completed" in result.output
+    # another definition is refused; the same one finishes the work file
+    differs = CliRunner().invoke(main, [str(a) for a in _capacity_command(out, "--resume")[3:]]
+                                 + ["--load", "0,-30,0"])
+    assert differs.exit_code == 2 and "different" in differs.output
+    resumed = subprocess.run(
+        _capacity_command(out, "--resume", "-j", "2"), capture_output=True, cwd=ROOT, env=env
+    )
+    assert resumed.returncode == 0, resumed.stderr
+    assert out.exists() and not work.exists()
+    fresh = tmp_path / "fresh.capacity.h5"
+    assert invoke(_capacity_command(fresh)[3:]).exit_code == 0
+    assert_same_capacity_files(out, fresh)
+    with h5py.File(out, "r") as f:
+        assert "work" not in f and "work_definition" not in f.attrs
+
+
+def test_resume_without_a_work_file_is_one_line(tmp_path):
+    out = tmp_path / "none.capacity.h5"
+    result = CliRunner().invoke(main, ["capacity", str(PLANAR_3RR), *SMALL, "-o", str(out),
+                                       "--resume", "-q"])
+    assert result.exit_code == 2 and "nothing to resume" in result.output

@@ -10,10 +10,10 @@ import pytest
 from click.testing import CliRunner
 
 from rpmap.cli import main
+from rpmap.io.stiffness import read_stiffness_file
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import load_robot
 from rpmap.stiffness import STATUS_NAMES, solve_stiffness_task
-from rpmap.storage_stiffness import read_stiffness_file
 
 ROOT = Path(__file__).resolve().parent.parent
 PLANAR_4RR = ROOT / "robots" / "planar_4rr.yaml"
@@ -212,9 +212,9 @@ def test_eval_along_a_trajectory_result(tmp_path):
     Σ T_k H_k with that point's forces (independent evaluation through the kinematics)."""
     import json
 
+    from rpmap.io.trajectory import read_trajectory_file
     from rpmap.kinematics import evaluate_kinematics
     from rpmap.robot import load_robot
-    from rpmap.storage_trajectory import read_trajectory_file
 
     out = tmp_path / "c.h5"
     cycle = Path(PLANAR_3RR).parent.parent / "configs" / "circle_3rr.yaml"

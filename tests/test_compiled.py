@@ -17,12 +17,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rpmap.batch import map_areas
 from rpmap.feasibility import DriveBounds, NullspaceEngine
 from rpmap.grid import build_axes, poses_of_chunk
+from rpmap.jobs import map_areas
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.kinematics.compiled import CompiledRobot, compiled_kinematics
-from rpmap.robot import load_robot
+from rpmap.robot import load_robot, load_robot_text
+from tests.leg_kinds import NumpyTelescopicLeg, registered
 from tests.test_feasibility import jacobian_with_null_space, random_bounds
 from tests.test_kinematics import random_robot
 
@@ -214,3 +215,26 @@ def test_compiled_map_equals_numpy_map(name, tmp_path):
     for k in fast.area_signs:
         assert np.array_equal(fast.labels(int(k)), slow.labels(int(k)))
     assert np.allclose(fast.conditioning, slow.conditioning, rtol=1e-9, atol=0)
+
+
+def test_kind_without_kernel_maps_through_numpy_identically(tmp_path):
+    """A robot with a leg kind that has no kernel code (tests/leg_kinds.py) is mapped with the
+    compiled engine but the numpy kinematics: the same map as its parent kind's through numpy."""
+    with registered(NumpyTelescopicLeg):
+        reference = load_robot(ROBOTS / "octapod.yaml")
+        robot = load_robot_text(reference.text.replace("kind: telescopic", "kind: telescopic_numpy"))
+        axes = build_axes(robot.coordinates, robot.angular, robot.workspace)
+        bounds = DriveBounds(robot.T_min, robot.T_max)
+        kwargs = dict(axes=axes, engine=NullspaceEngine(), bounds=bounds, chunk_size=500)
+        ours = map_areas(robot=robot, **kwargs, n_jobs=1, out_path=tmp_path / "ours.h5")
+        numpy = map_areas(
+            robot=reference, **kwargs, n_jobs=1, compiled=False, out_path=tmp_path / "numpy.h5"
+        )
+    assert ours.n_tested > 0
+    for what in (
+        "reachable", "singular", "conditioning", "good_bits", "undecided_bits", "area_signs",
+        "n_areas",
+    ):
+        assert np.array_equal(getattr(ours, what), getattr(numpy, what)), what
+    for k in ours.area_signs:
+        assert np.array_equal(ours.labels(int(k)), numpy.labels(int(k)))

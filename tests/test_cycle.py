@@ -299,7 +299,7 @@ def test_yaml_file_errors(tmp_path):
     p.write_text(yaml.safe_dump(crosshead_like()))
     assert load_cycle(p, PLANAR).n_points > 100
     p.write_text("segments: [unclosed\n")
-    with pytest.raises(RobotFileError, match="not valid YAML"):
+    with pytest.raises(RobotFileError, match="invalid YAML"):
         load_cycle(p, PLANAR)
-    with pytest.raises(RobotFileError, match="cannot read"):
+    with pytest.raises(RobotFileError, match="no such file"):
         load_cycle(tmp_path / "missing.yaml", PLANAR)

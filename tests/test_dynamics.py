@@ -11,8 +11,10 @@ from hypothesis import strategies as st
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.kinematics.dynamics import kinetic_energy, reduced_dynamic_force
 from rpmap.robot import load_robot, load_robot_text
+from rpmap.robot.legs import LEG_KINDS
 from rpmap.robot.platform import anchor_points, platform_rotation
 from tests.conftest import ROBOTS
+from tests.leg_kinds import KIND_TEST_DATA, kinds_in
 
 DT = 1e-5
 
@@ -47,18 +49,13 @@ def fd_kinetic_energy(robot, X_of_t, t):
     for k, leg in enumerate(robot.legs):
         jp = leg.joints(kp.phi[:, k], kp.points[:, k])
         jm = leg.joints(km.phi[:, k], km.points[:, k])
-        names = list(jp)
-        if leg.kind == "rotary" and "crank" in leg.links:
-            c = leg.links["crank"]
-            vc = ((jp["base"] + jp["elbow"]) - (jm["base"] + jm["elbow"]))[0] / 2 / (2 * DT)
-            rate = np.angle(np.exp(1j * (kp.phi[0, k] - km.phi[0, k]))) / (2 * DT)
-            E += 0.5 * c.mass * vc @ vc + 0.5 * c.inertia * rate**2
-        if leg.kind == "slider" and "slider" in leg.links:
-            vs = (jp["slider"] - jm["slider"])[0] / (2 * DT)
-            E += 0.5 * leg.links["slider"].mass * vs @ vs
-        if "rod" in leg.links:
-            rod = leg.links["rod"]
-            a, b = names[-2], names[-1]  # the rod joins the last two joints of the chain
+        for name, link in leg.links.items():
+            joints = leg.link_joints[name]
+            if len(joints) == 1:  # translates with its joint
+                v = (jp[joints[0]] - jm[joints[0]])[0] / (2 * DT)
+                E += 0.5 * link.mass * v @ v
+                continue
+            a, b = joints  # a slender link between two joints, centre of mass at the midpoint
             wp, wm = (jp[b] - jp[a])[0], (jm[b] - jm[a])[0]
             vc = ((jp[a] + jp[b]) - (jm[a] + jm[b]))[0] / 2 / (2 * DT)
             w = 0.5 * (wp + wm)
@@ -68,7 +65,7 @@ def fd_kinetic_energy(robot, X_of_t, t):
             else:
                 om = np.cross(w, wd) / (w @ w)
                 omega2 = om @ om
-            E += 0.5 * rod.mass * vc @ vc + 0.5 * rod.inertia * omega2
+            E += 0.5 * link.mass * vc @ vc + 0.5 * link.inertia * omega2
     return E
 
 
@@ -152,7 +149,7 @@ def massive_robot(draw):
     platform = draw(st.sampled_from(["point2d", "planar", "point3d", "spatial"]))
     dim = 2 if platform in ("point2d", "planar") else 3
     m = {"point2d": 2, "planar": 3, "point3d": 3, "spatial": 6}[platform]
-    kinds = ["rotary", "slider", "telescopic"] if dim == 2 else ["slider", "telescopic"]
+    kinds = kinds_in(dim)  # every registered kind
     oriented = platform in ("planar", "spatial")
     legs = ""
     mass = st.floats(0.1, 2.0)
@@ -162,17 +159,12 @@ def massive_robot(draw):
         legs += f"  - kind: {kind}\n    base: {base}\n"
         if oriented:
             legs += f"    anchor: {[round(draw(st.floats(-0.2, 0.2)), 3) for _ in range(dim)]}\n"
-        names = {"rotary": ["crank", "rod"], "slider": ["slider", "rod"], "telescopic": ["rod"]}[
-            kind
-        ]
         links = ", ".join(
-            f"{n}: {{mass: {draw(mass)}, inertia: {draw(mass) / 100}}}" for n in names
+            f"{n}: {{mass: {draw(mass)}, inertia: {draw(mass) / 100}}}"
+            for n in LEG_KINDS[kind].link_names
         )
         legs += f"    links: {{{links}}}\n"
-        if kind == "rotary":
-            legs += f"    l1: {draw(st.floats(0.5, 1))}\n    l2: {draw(st.floats(0.8, 1.5))}\n"
-        elif kind == "slider":
-            legs += f"    direction: {[1.0] + [0.3] * (dim - 1)}\n    length: {draw(st.floats(1.5, 2.5))}\n"
+        legs += KIND_TEST_DATA[kind].dynamics_keys(draw, dim)
     names = {
         "point2d": ["x", "y"],
         "planar": ["x", "y", "psi_deg"],

@@ -24,7 +24,6 @@ import pytest
 from scipy.linalg import null_space
 from scipy.optimize import linprog
 
-from rpmap.batch import DEFAULT_SINGULAR_THRESHOLD
 from rpmap.feasibility import DriveBounds, LPEngine, NullspaceEngine, QPEngine
 from rpmap.feasibility.base import (
     normalised_equality_rows,
@@ -33,6 +32,7 @@ from rpmap.feasibility.base import (
     verify_point,
 )
 from rpmap.grid import build_axes, grid_shape, poses_of_chunk
+from rpmap.jobs import DEFAULT_SINGULAR_THRESHOLD
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import load_robot
 from rpmap.signs import sign_matrix
@@ -297,7 +297,11 @@ def test_not_good_only_with_a_verified_certificate(engine_class, monkeypatch):
     bounds, poses, J = sample("crosshead", 20, seed=3)
     truth = NullspaceEngine().test(J, bounds).good
     module = lp_module if engine_class is LPEngine else qp_module
-    monkeypatch.setattr(module, "verify_infeasibility", lambda *args: False)
+    # the lp engine's certificates (the float check, then the same in exact arithmetic) are also
+    # the qp engine's last retry's
+    monkeypatch.setattr(lp_module, "certify_infeasibility", lambda *args: False)
+    if module is qp_module:
+        monkeypatch.setattr(qp_module, "verify_infeasibility", lambda *args: False)
     result = engine_class().test(J, bounds)
     result.check()
     assert np.array_equal(result.good, truth)  # the good ones are still proven by their points

@@ -86,11 +86,11 @@ def test_number_of_good_sign_vectors_is_the_number_of_chambers(n, m, rng):
     shares nothing with the facet method. The force ratio bound 1e6 does not bite on generic poses."""
     from math import comb
 
-    from rpmap.feasibility import DriveBounds, get_engine
+    from rpmap.feasibility import DriveBounds, make_engine
 
     r = n - m
     J = rng.normal(size=(3, n, m))
     lo = np.full(n, 1e-6)
-    result = get_engine("nullspace").test(J, DriveBounds(lo, np.full(n, np.inf)))
+    result = make_engine("nullspace").test(J, DriveBounds(lo, np.full(n, np.inf)))
     expected = 2 * sum(comb(n - 1, i) for i in range(r))
     assert result.good.sum(axis=1).tolist() == [expected] * 3

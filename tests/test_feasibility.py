@@ -25,7 +25,7 @@ from rpmap.feasibility import (
     LPEngine,
     NullspaceEngine,
     QPEngine,
-    get_engine,
+    make_engine,
 )
 from rpmap.feasibility.base import verify_infeasibility, verify_point
 from rpmap.signs import sign_matrix
@@ -349,17 +349,47 @@ def test_sixteen_drives(rng):
 # ---------------------------------------------------------------- interface and errors
 
 
+@pytest.mark.parametrize("name", ["nullspace", "lp", "qp"])
+def test_declared_protocol_of_every_engine(name, rng):
+    """What the runner and the CLI use: the bit-packed answers equal test()'s tables (bit k of a
+    row is sign vector k, written out here bit by bit), settings are JSON provenance, the cost
+    figures follow the solves per pose."""
+    import json
+
+    engine = make_engine(name)
+    n, m = 4, 2
+    J = np.stack([jacobian_with_null_space(rng.normal(size=(n, n - m)), rng) for _ in range(6)])
+    bounds = random_bounds(n, True, rng)
+    result = engine.test(J, bounds)
+    for compiled in (True, False):
+        good_bits, undecided_bits = engine.test_bits(J, bounds, compiled=compiled)
+        assert good_bits.shape == undecided_bits.shape == (6, 2) and good_bits.dtype == np.uint8
+        for k in range(2**n):
+            bit = lambda packed, k=k: (packed[:, k // 8] >> (k % 8)) & 1 == 1  # noqa: E731
+            assert np.array_equal(bit(good_bits), result.good[:, k] & ~result.undecided[:, k])
+            assert np.array_equal(bit(undecided_bits), result.undecided[:, k])
+    assert engine.name == name and isinstance(engine.solver, str)
+    assert json.loads(json.dumps(engine.settings())) == engine.settings()
+    assert engine.max_force_ratio == MAX_FORCE_RATIO
+    solves = engine.solves_per_pose(n)
+    assert solves == (0 if name == "nullspace" else 2 ** (n - 1))
+    assert engine.runs_in_threads(n, m) == (name == "nullspace")
+    assert 0 < engine.seconds_per_pose(n, m) <= engine.seconds_per_pose(n, m, compiled=False)
+    if solves:
+        assert engine.seconds_per_pose(n + 1, m) == pytest.approx(2 * engine.seconds_per_pose(n, m))
+
+
 def test_interface_and_errors(rng):
     assert set(ENGINES) == {"nullspace", "lp", "qp"}
-    assert get_engine("nullspace").name == "nullspace"
-    assert get_engine("qp", "clarabel").solver == "clarabel"
+    assert make_engine("nullspace").name == "nullspace"
+    assert make_engine("qp", "clarabel").solver == "clarabel"
     for name in ENGINES:
-        engine = get_engine(name)
-        assert isinstance(engine.solver, str) and engine.tolerances["MAX_FORCE_RATIO"] == 1e6
+        engine = make_engine(name)
+        assert isinstance(engine.solver, str) and engine.settings()["MAX_FORCE_RATIO"] == 1e6
     with pytest.raises(SolverError):
-        get_engine("simplex")
+        make_engine("simplex")
     with pytest.raises(SolverError):
-        get_engine("nullspace", "piqp")
+        make_engine("nullspace", "piqp")
     with pytest.raises(SolverError, match="pip install"):
         QPEngine("quadprog" if "quadprog" not in _installed() else "no_such_solver")
     with pytest.raises(SolverError):

@@ -93,12 +93,33 @@ def test_qp_verified_and_agrees_with_lp(seed, shape, bounded):
     assert np.all(res.status != 2)
 
 
-def test_qp_is_the_minimum_norm_feasible_point():
-    """Compare with an independent optimum: projection by scipy SLSQP on the same problem."""
-    from scipy.optimize import minimize
+def _brute_force_min_norm(A, F, lo):
+    """min xᵀx s.t. A x = F, x ≥ lo, by enumerating every active set (exact, small n).
 
+    The optimum is the minimum-norm solution of the equality problem with its active bounds held
+    as equalities; every other candidate that satisfies x ≥ lo is feasible, so the smallest
+    feasible candidate is the optimum.
+    """
+    n = A.shape[1]
+    best = np.inf
+    for k in range(n + 1):
+        for active in itertools.combinations(range(n), k):
+            E = np.vstack([A, np.eye(n)[list(active)]]) if active else A
+            rhs = np.concatenate([F, lo[list(active)]])
+            # minimum-norm solution of E x = rhs (least squares; must solve it exactly)
+            x, *_ = np.linalg.lstsq(E, rhs, rcond=None)
+            if np.linalg.norm(E @ x - rhs) > 1e-9 * (1 + np.linalg.norm(rhs)):
+                continue
+            if np.all(x >= lo - 1e-12):
+                best = min(best, float(x @ x))
+    return best
+
+
+def test_qp_is_the_minimum_norm_feasible_point():
+    """Compare with an independent optimum: brute force over all active sets of the same problem."""
     J, F = random_case(3, 5, 2, P=1)
     n = 5
+    checked = 0
     for s in sign_matrix(n):
         lo, hi = np.full(n, 0.05), np.full(n, np.inf)
         if not oracle_feasible(J[0], F[0], s, lo, hi):
@@ -106,20 +127,11 @@ def test_qp_is_the_minimum_norm_feasible_point():
         res = distribute_forces(J, F, s, lo, hi)
         assert res.status[0] == STATUS_SOLVED
         A = J[0].T * s
-        x0 = s * res.T[0] + 0.1
-        ref = minimize(
-            lambda x: x @ x,
-            x0,
-            jac=lambda x: 2 * x,
-            method="SLSQP",
-            constraints=[
-                {"type": "eq", "fun": lambda x, A=A: A @ x - F[0], "jac": lambda x, A=A: A}
-            ],
-            bounds=[(0.05, None)] * n,
-            options={"ftol": 1e-14, "maxiter": 500},
-        )
-        assert ref.success
-        assert res.T[0] @ res.T[0] <= ref.fun * (1 + 1e-6) + 1e-12
+        best = _brute_force_min_norm(A, F[0], lo)
+        assert np.isfinite(best)
+        assert res.T[0] @ res.T[0] == pytest.approx(best, rel=1e-6, abs=1e-12)
+        checked += 1
+    assert checked > 0
 
 
 def test_infeasible_point_is_reported_infeasible():

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import load_robot, load_robot_text
 from rpmap.robot.platform import anchor_points
+from tests.leg_kinds import KIND_TEST_DATA, kinds_in
 
 FD_STEP = 1e-6
 FD_TOLERANCE = 1e-6  # relative, as the issue asks
@@ -54,20 +55,7 @@ def closure_residual(robot, poses):
     worst = 0.0
     for k, leg in enumerate(robot.legs):
         ok = kin.leg_reachable[:, k]
-        p = kin.points[ok, k]
-        phi = kin.phi[ok, k]
-        if leg.kind == "rotary":
-            elbow = leg.base + leg.l1 * np.stack([np.cos(phi), np.sin(phi)], -1)
-            r = np.abs(np.linalg.norm(p - elbow, axis=1) - leg.l2) / leg.l2
-        elif leg.kind == "slider":
-            r = (
-                np.abs(
-                    np.linalg.norm(p - leg.base - phi[:, None] * leg.direction, axis=1) - leg.length
-                )
-                / leg.length
-            )
-        else:
-            r = np.abs(np.linalg.norm(p - leg.base, axis=1) - phi)
+        r = KIND_TEST_DATA[leg.kind].residual(leg, kin.phi[ok, k], kin.points[ok, k])
         worst = max(worst, r.max(initial=0.0))
     return worst
 
@@ -97,7 +85,6 @@ def test_closure_residuals_of_shipped_robots(shipped_robot_path):
 # --- random geometries ------------------------------------------------------------------------
 
 coord = st.floats(-1.0, 1.0, allow_nan=False)
-length = st.floats(0.2, 1.0)
 
 
 def leg_yaml(kind: str, dim: int, draw, with_anchor: bool) -> str:
@@ -105,13 +92,7 @@ def leg_yaml(kind: str, dim: int, draw, with_anchor: bool) -> str:
     text = f"  - kind: {kind}\n    base: {base}\n"
     if with_anchor:
         text += f"    anchor: {[draw(st.floats(-0.2, 0.2)) for _ in range(dim)]}\n"
-    if kind == "rotary":
-        text += f"    l1: {draw(length)}\n    l2: {draw(length)}\n    branch: {draw(st.sampled_from([1, -1]))}\n"
-    elif kind == "slider":
-        direction = [draw(st.floats(-1, 1)) for _ in range(dim)]
-        direction[0] += 1.5  # keep it away from the zero vector
-        text += f"    direction: {direction}\n    length: {draw(st.floats(1.5, 3.0))}\n    branch: {draw(st.sampled_from([1, -1]))}\n"
-    return text
+    return text + KIND_TEST_DATA[kind].keys(draw, dim)
 
 
 @st.composite
@@ -119,7 +100,7 @@ def random_robot(draw):
     platform = draw(st.sampled_from(["point2d", "planar", "point3d", "spatial"]))
     dim = 2 if platform in ("point2d", "planar") else 3
     m = {"point2d": 2, "planar": 3, "point3d": 3, "spatial": 6}[platform]
-    kinds = ["rotary", "slider", "telescopic"] if dim == 2 else ["slider", "telescopic"]
+    kinds = kinds_in(dim)  # every registered kind
     n = draw(st.integers(m + 1, m + 3))
     oriented = platform in ("planar", "spatial")
     legs = "".join(leg_yaml(draw(st.sampled_from(kinds)), dim, draw, oriented) for _ in range(n))

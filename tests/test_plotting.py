@@ -19,6 +19,7 @@ from matplotlib.image import imread
 from rpmap.cli import main
 from rpmap.errors import PoseError
 from rpmap.grid import make_axis
+from rpmap.io.areas import ChunkResult, MapHeader, create_map, read_map
 from rpmap.plotting import save_figure
 from rpmap.plotting.areas import (
     AREA_COLOURS,
@@ -30,7 +31,6 @@ from rpmap.plotting.areas import (
     slice_indices,
 )
 from rpmap.plotting.map_slice import MAX_PANELS, nearest_index, parse_slice_options, select_slice
-from rpmap.storage import ChunkResult, MapHeader, create_map, read_map
 
 ROBOTS = Path(__file__).resolve().parent.parent / "robots"
 DPI = 60
@@ -41,7 +41,7 @@ def invoke(args):
 
 
 def raw_good(path: Path, shape: tuple[int, ...], S: int) -> np.ndarray:
-    """Shape (S, *shape) bool: the good bits, unpacked independently of rpmap.storage."""
+    """Shape (S, *shape) bool: the good bits, unpacked independently of rpmap.io.areas."""
     with h5py.File(path, "r") as f:
         packed = f["result/good"][()]
     bits = np.unpackbits(packed, axis=1, bitorder="little")[:, :S]

@@ -2,7 +2,7 @@
 
 Each map is made again by ``rpmap areas`` (CliRunner, same options as stored, see
 ``tests/maps/regenerate.py``) into a temporary directory and compared with the stored file through
-``rpmap.storage.read_map``: grid, reachable, singular, good and undecided bits, and the area labels
+``rpmap.io.areas.read_map``: grid, reachable, singular, good and undecided bits, and the area labels
 of every sign vector, exactly (what ``rpmap compare`` checks, plus reachable/singular/labels).
 A deliberate change of answers is recorded by ``python -m tests.maps.regenerate`` (README there).
 """
@@ -14,7 +14,7 @@ import shlex
 import numpy as np
 import pytest
 
-from rpmap.storage import read_map
+from rpmap.io.areas import read_map
 from tests.maps.regenerate import MAPS, ROOT, areas_arguments, map_path, run_areas
 
 HOW_TO_FIX = (

@@ -13,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-import rpmap.storage
-from rpmap.storage import read_map
+import rpmap.io.areas
+from rpmap.io.areas import read_map
 from tests.maps.regenerate import MAPS, map_path, run_areas
 
 
@@ -23,12 +23,12 @@ def test_stored_map_is_reproduced_in_slabs(name, tmp_path, monkeypatch):
     stored = read_map(map_path(name))
     plane = math.prod(stored.shape[1:])
     rows = max(1, stored.shape[0] // 4)  # about four slabs, the last one partial
-    monkeypatch.setattr(rpmap.storage, "SLAB_POSES", rows * plane)
-    monkeypatch.setattr(rpmap.storage, "BITS_CHUNK_ROWS", max(1, (rows * plane * 2) // 3))
+    monkeypatch.setattr(rpmap.io.areas, "SLAB_POSES", rows * plane)
+    monkeypatch.setattr(rpmap.io.areas, "BITS_CHUNK_ROWS", max(1, (rows * plane * 2) // 3))
     result = run_areas(name, tmp_path / f"{name}.areas.h5")
     assert result.exit_code == 0, result.output
     fresh = read_map(tmp_path / f"{name}.areas.h5")
-    assert rpmap.storage.slab_rows(fresh.shape, -(-fresh.n_signs // 8)) == rows < fresh.shape[0]
+    assert rpmap.io.areas.slab_rows(fresh.shape, -(-fresh.n_signs // 8)) == rows < fresh.shape[0]
     for what in ("reachable", "singular", "good_bits", "undecided_bits", "area_signs", "n_areas"):
         assert np.array_equal(getattr(fresh, what), getattr(stored, what)), f"{name}: {what}"
     for k in stored.area_signs:

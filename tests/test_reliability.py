@@ -22,7 +22,8 @@ from scipy.optimize import linprog
 
 from rpmap.cli import main
 from rpmap.errors import ResultFileError
-from rpmap.storage import partial_path, read_map
+from rpmap.io.areas import partial_path, read_map
+from tests.conftest import resolve_references
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = ROOT / "robots"
@@ -426,7 +427,7 @@ def _all_items(path: Path) -> tuple[dict[str, np.ndarray], dict[str, object]]:
 
         def visit(name, obj):
             for key, value in obj.attrs.items():
-                attrs[f"{name}@{key}"] = value
+                attrs[f"{name}@{key}"] = resolve_references(f, value)
             if isinstance(obj, h5py.Dataset):
                 datasets[name] = obj[()]
 

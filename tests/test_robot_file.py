@@ -26,7 +26,37 @@ workspace:
   y: [0.0, 0.5, 11]
 """
 
+GOOD_3D = """\
+platform: {kind: point3d}
+legs:
+  - {kind: rotary3d, base: [1, 0, 0], axis: [0, 1, 0], l1: 0.6, l2: 0.9}
+  - {kind: rotary3d, base: [-1, 0, 0], axis: [0, 1, 0], l1: 0.6, l2: 0.9}
+  - {kind: rotary3d, base: [0, 1, 0], axis: [1, 0, 0], l1: 0.6, l2: 0.9}
+  - {kind: rotary3d, base: [0, 0, 1], axis: [1, 1, 0], l1: 0.6, l2: 1.2}
+workspace: {x: [-0.3, 0.3, 7], y: [-0.3, 0.3, 7], z: [-0.3, 0.3, 7]}
+"""
+
 BAD = {
+    "rotary3d on a plane": (
+        GOOD.replace("kind: rotary, base: [0.0, 0.0],", "kind: rotary3d, base: [0.0, 0.0],"),
+        "legs[0].kind: rotary3d legs are spatial",
+    ),
+    "rotary3d without axis": (
+        GOOD_3D.replace("axis: [0, 1, 0], l1: 0.6, l2: 0.9}", "l1: 0.6, l2: 0.9}", 1),
+        "legs[0]: missing required key axis",
+    ),
+    "rotary3d zero axis": (
+        GOOD_3D.replace("axis: [1, 0, 0]", "axis: [0, 0, 0]"),
+        "legs[2].axis: must be a non-zero vector",
+    ),
+    "rotary3d zero along axis": (
+        GOOD_3D.replace("axis: [1, 1, 0],", "axis: [1, 1, 0], zero: [2, 2, 0],"),
+        "legs[3].zero: the zero direction [2.0, 2.0, 0.0] must not be parallel",
+    ),
+    "rotary3d negative crank": (
+        GOOD_3D.replace("l1: 0.6, l2: 1.2", "l1: -0.6, l2: 1.2"),
+        "legs[3].l1: must be > 0",
+    ),
     "malformed yaml": (GOOD.replace("legs:", "legs: [", 1), "invalid YAML"),
     "unknown top key": (GOOD + "colour: red\n", "colour: unknown key"),
     "unknown leg key": (GOOD.replace("branch: 1}", "branch: 1, l3: 2}"), "legs[0].l3: unknown key"),

@@ -165,7 +165,10 @@ def test_piqp_first_pass_stopped_early_is_never_no(monkeypatch):
     assert result.n_retries > 0 and not result.undecided.any()
     assert np.array_equal(result.good, truth)
     # every attempt capped at 1 iteration: what is open stays undecided, never "not good"
-    capped = QPEngine(settings={"max_iter": 1}, fallback_settings={"max_iter": 1}).test(J, bounds)
+    # (clarabel named: the only retry; by default the chain would go on to the lp test)
+    capped = QPEngine(
+        settings={"max_iter": 1}, fallback="clarabel", fallback_settings={"max_iter": 1}
+    ).test(J, bounds)
     capped.check()
     assert capped.undecided.any()
     assert not (capped.good & ~truth).any()

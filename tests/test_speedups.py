@@ -7,13 +7,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rpmap.batch import _task_groups, evaluate_chunk, evaluate_chunks
 from rpmap.feasibility import DriveBounds, NullspaceEngine
 from rpmap.grid import build_axes
+from rpmap.io.areas import _bit_counts
+from rpmap.jobs.areas import evaluate_chunk, evaluate_chunks
+from rpmap.jobs.runner import task_groups
 from rpmap.kinematics import evaluate_kinematics, jacobian_conditioning
 from rpmap.robot import load_robot
 from rpmap.robot.platform import PLATFORM_KINDS, anchor_points
-from rpmap.storage import _bit_counts
 
 ROBOTS = Path(__file__).resolve().parent.parent / "robots"
 
@@ -69,12 +70,12 @@ def test_tasks_of_several_chunks_equal_single_chunks():
         assert np.array_equal(c.good, np.packbits(good, axis=-1, bitorder="little"))
 
 
-def test_task_groups():
+def testtask_groups():
     pending = list(range(100))
-    assert _task_groups(pending, 1024, 1) == [[k] for k in pending]
-    groups = _task_groups(pending, 1024, 2)
+    assert task_groups(pending, 1024, 1) == [[k] for k in pending]
+    groups = task_groups(pending, 1024, 2)
     assert sum(groups, []) == pending and all(len(g) <= 32 for g in groups)
-    assert len(_task_groups(list(range(6)), 1024, 2)) == 6  # every worker gets work
+    assert len(task_groups(list(range(6)), 1024, 2)) == 6  # every worker gets work
 
 
 def test_bit_counts(rng):

@@ -32,7 +32,7 @@ from rpmap.stiffness import (
     stiffness_eigenvalues,
     sweep_max_directional,
 )
-from rpmap.stiffness.tasks import BOUND_RTOL
+from rpmap.stiffness.tasks import BOUND_RTOL, DEFAULT_SINGULAR_THRESHOLD
 
 SOLVED = STATUS_NAMES.index("solved")
 INFEASIBLE = STATUS_NAMES.index("infeasible")
@@ -425,6 +425,10 @@ def test_max_k11_matches_vertex_enumeration(X, seed):
     F = rng.uniform(-4.0, 4.0, 2)
     kp = np.full(4, 1e3)
     res = solve_stiffness_task("max-k11", J, H, F, T_max=T_max, k_phi=kp)
+    sigma = np.linalg.svd(J[0], compute_uv=False)
+    if sigma[-1] < DEFAULT_SINGULAR_THRESHOLD * sigma[0]:
+        assert res.status[0] == SINGULAR  # such poses are not solved, by definition
+        return
     ref = vertex_maximum(H[0, :, 0, 0], J[0].T, F, T_max)
     if not np.isfinite(ref):
         assert res.status[0] == INFEASIBLE
@@ -447,6 +451,10 @@ def test_max_directional_matches_vertex_enumeration_and_ipm(X, angle):
     T_max = np.full(3, 50.0)
     F = 5.0 * d
     res = solve_stiffness_task("max-directional", J, H, F, T_max=T_max, direction=d)
+    sigma = np.linalg.svd(J[0], compute_uv=False)
+    if sigma[-1] < DEFAULT_SINGULAR_THRESHOLD * sigma[0]:
+        assert res.status[0] == SINGULAR  # such poses are not solved, by definition
+        return
     C = np.einsum("i,kij,j->k", d, H[0], d)
     ref = vertex_maximum(C, J[0].T, F, T_max)
     ipm = linprog(-C, A_eq=J[0].T, b_eq=F, bounds=[(-50.0, 50.0)] * 3, method="highs-ipm")

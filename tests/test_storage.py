@@ -16,11 +16,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rpmap.batch import evaluate_chunk, map_areas
 from rpmap.errors import ResultFileError
+from rpmap.feasibility import pack_result
 from rpmap.grid import make_axis
+from rpmap.io.areas import VOLATILE_ATTRS, partial_path, read_map
+from rpmap.jobs.areas import evaluate_chunk, map_areas
 from rpmap.signs import sign_index
-from rpmap.storage import VOLATILE_ATTRS, partial_path, read_map
+from tests.conftest import resolve_references
 
 ANCHORS = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.9]])
 CABLE = 1.0  # m, longest cable
@@ -96,9 +98,20 @@ class FakeEngine:
     max_force_ratio: float = 1e6
     undecided_below: float = 0.02
 
-    @property
-    def tolerances(self):
+    def settings(self):
         return {"undecided_below": self.undecided_below}
+
+    def runs_in_threads(self, n, m):
+        return False
+
+    def seconds_per_pose(self, n, m, compiled=True):
+        return 1e-6
+
+    def solves_per_pose(self, n):
+        return 0
+
+    def test_bits(self, jacobians, bounds, compiled=True):
+        return pack_result(self.test(jacobians, bounds))
 
     def test(self, jacobians, bounds):
         P, n, m = jacobians.shape
@@ -148,6 +161,7 @@ def h5_contents(path):
 
         def visit(name, obj):
             for k, v in obj.attrs.items():
+                v = resolve_references(f, v)
                 out[("attr", name, k)] = np.asarray(v).tolist() if not isinstance(v, str) else v
             if isinstance(obj, h5py.Dataset):
                 data = obj[()]
@@ -338,34 +352,34 @@ def test_finalize_in_slabs_gives_the_same_file(
     reference, tmp_path, monkeypatch, slab_poses, bits_chunk_rows
 ):
     # slabs of whole x-rows (23 poses each), bit-table chunks straddling slab boundaries
-    import rpmap.storage
+    import rpmap.io.areas
 
-    monkeypatch.setattr(rpmap.storage, "SLAB_POSES", slab_poses)
-    monkeypatch.setattr(rpmap.storage, "BITS_CHUNK_ROWS", bits_chunk_rows)
+    monkeypatch.setattr(rpmap.io.areas, "SLAB_POSES", slab_poses)
+    monkeypatch.setattr(rpmap.io.areas, "BITS_CHUNK_ROWS", bits_chunk_rows)
     out = tmp_path / "slabs.areas.h5"
     run(out)
     assert_same_file(out, reference)
 
 
 def test_finalize_reads_the_work_file_in_bounded_slabs(tmp_path, monkeypatch):
-    import rpmap.storage
+    import rpmap.io.areas
 
-    monkeypatch.setattr(rpmap.storage, "SLAB_POSES", 2 * 23)
+    monkeypatch.setattr(rpmap.io.areas, "SLAB_POSES", 2 * 23)
     reads = []
-    read_bits = rpmap.storage._read_bits
+    read_bits = rpmap.io.areas._read_bits
 
     def recording(ds, start, stop):
         reads.append(stop - start)
         return read_bits(ds, start, stop)
 
-    monkeypatch.setattr(rpmap.storage, "_read_bits", recording)
+    monkeypatch.setattr(rpmap.io.areas, "_read_bits", recording)
     run(tmp_path / "bounded.areas.h5")
     assert reads and max(reads) <= 2 * 23
 
 
 def rebuild_work_file(final_path, out_path):
     """A work file OUT.partial holding the per-pose results of a finished map (all chunks done)."""
-    from rpmap.storage import ChunkResult, _header_from_attrs, create_map
+    from rpmap.io.areas import ChunkResult, _header_from_attrs, create_map
 
     with h5py.File(final_path, "r") as f:
         header = _header_from_attrs(f, str(final_path))
@@ -393,9 +407,9 @@ def rebuild_work_file(final_path, out_path):
 
 @pytest.mark.parametrize("n_threads", [1, 2, 5])
 def test_finalize_threads_do_not_change_the_file(reference, tmp_path, monkeypatch, n_threads):
-    import rpmap.storage
+    import rpmap.io.areas
 
-    monkeypatch.setattr(rpmap.storage, "SLAB_POSES", 4 * 23)
+    monkeypatch.setattr(rpmap.io.areas, "SLAB_POSES", 4 * 23)
     out = tmp_path / "threads.areas.h5"
     rebuild_work_file(reference, out).finalize(n_threads=n_threads)
     assert not partial_path(out).exists()
@@ -405,10 +419,10 @@ def test_finalize_threads_do_not_change_the_file(reference, tmp_path, monkeypatc
 @pytest.mark.parametrize("slab_poses", [15, 2 * 15, 5 * 15, 10**6])
 def test_first_axis_wrapping_in_slabs_equals_whole_grid_labels(tmp_path, monkeypatch, slab_poses):
     # the wrapping axis first: areas join across slab boundaries and across the seam of axis 0
-    import rpmap.storage
+    import rpmap.io.areas
     from rpmap.areas import area_sizes, label_areas
 
-    monkeypatch.setattr(rpmap.storage, "SLAB_POSES", slab_poses)
+    monkeypatch.setattr(rpmap.io.areas, "SLAB_POSES", slab_poses)
     turn = make_axis("y", np.radians(np.linspace(-180, 180, 37)), True)
     x = make_axis("x", np.linspace(0.0, 1.0, 15), False)
 
@@ -434,7 +448,7 @@ def test_first_axis_wrapping_in_slabs_equals_whole_grid_labels(tmp_path, monkeyp
 @given(st.integers(1, 9), st.integers(0, 300), st.integers(0, 2**31 - 1), st.booleans())
 def test_bit_counts_and_mirror_differences(n, P, seed, symmetric):
     # oracle: the unpacked bit table (P, S), counted and compared column by column
-    from rpmap.storage import _bit_counts, _mirror_differences
+    from rpmap.io.areas import _bit_counts, _mirror_differences
 
     S = 2**n
     rng = np.random.default_rng(seed)

@@ -15,10 +15,10 @@ from rpmap.cli import main
 from rpmap.errors import PoseError, ResultFileError
 from rpmap.forces.cycle import load_cycle, parse_cycle, sample_cycle
 from rpmap.forces.trajectory import compute_trajectory
+from rpmap.io.trajectory import read_trajectory_file
 from rpmap.robot import load_robot
 from rpmap.signs import sign_matrix
 from rpmap.signs import sign_string as sign_text
-from rpmap.storage_trajectory import read_trajectory_file
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = ROOT / "robots"
@@ -248,7 +248,7 @@ def nearest_grid_pose_brute_force(mf, X):
 
 
 def test_areas_cycle_inside_uses_the_area_sign(tmp_path, map_3rr):
-    from rpmap.storage import read_map
+    from rpmap.io.areas import read_map
 
     result, files = run(
         ["trajectory", PLANAR_3RR, CONFIGS / "circle_3rr.yaml", "--t-min", "0.02"]
@@ -281,7 +281,7 @@ def test_areas_cycle_inside_uses_the_area_sign(tmp_path, map_3rr):
 
 
 def test_areas_cycle_crossing_the_boundary(tmp_path, map_3rr):
-    from rpmap.storage import read_map
+    from rpmap.io.areas import read_map
 
     cpath = tmp_path / "cross.yaml"
     cpath.write_text(yaml.safe_dump(CROSSING))

@@ -1,7 +1,8 @@
 """The ``rpmap`` command: thin click wrappers around the library.
 
 Every :class:`rpmap.errors.RpmapError` becomes one line on stderr and exit status 2, here and only
-here; sub-commands are imported lazily so that ``rpmap --help`` stays fast.
+here, and an interrupt (Ctrl-C) exit status 130; sub-commands are imported lazily so that
+``rpmap --help`` stays fast.
 """
 
 from __future__ import annotations
@@ -9,11 +10,13 @@ from __future__ import annotations
 import atexit
 import gc
 import importlib
+import logging
+import signal
 import sys
 
 import click
 
-from rpmap import __version__
+from rpmap._version import __version__
 from rpmap.errors import RpmapError
 
 # The objects die with the process: skip the interpreter's last garbage collections, which cost
@@ -26,11 +29,14 @@ COMMANDS: list[tuple[str, str]] = [
     ("rpmap.cli.kinematics", "kinematics"),
     ("rpmap.cli.plot", "plot"),
     ("rpmap.cli.areas", "areas"),
-    ("rpmap.cli.areas", "export"),
-    ("rpmap.cli.areas", "compare"),
+    ("rpmap.cli.maps", "export"),
+    ("rpmap.cli.maps", "compare"),
     ("rpmap.cli.stiffness", "stiffness"),
     ("rpmap.cli.capacity", "capacity"),
     ("rpmap.cli.trajectory", "trajectory"),
+    ("rpmap.cli.simulate", "simulate"),
+    ("rpmap.cli.warmup", "warmup"),
+    ("rpmap.cli.design", "design"),
 ]
 
 
@@ -56,22 +62,76 @@ class RpmapGroup(LazyGroup):
 
     def make_context(self, info_name, args, parent=None, **extra):
         argv = list(args)
-        ctx = super().make_context(info_name, args, parent=parent, **extra)
+        interrupted: list[int] = []
+
+        def on_interrupt(signum, frame):
+            interrupted.append(signum)
+            raise KeyboardInterrupt
+
+        # An interrupt is never swallowed: even where a KeyboardInterrupt is lost (a library's
+        # "exception ignored" in a destructor or a worker thread), the command ends with 130.
+        previous = signal.signal(signal.SIGINT, on_interrupt)
+        # a file-size limit (ulimit -f) makes a write fail with EFBIG (one line), not kill rpmap
+        previous_xfsz = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+
+        def restore() -> None:
+            signal.signal(signal.SIGINT, previous)
+            signal.signal(signal.SIGXFSZ, previous_xfsz)
+
+        try:
+            ctx = super().make_context(info_name, args, parent=parent, **extra)
+        except BaseException:
+            restore()
+            raise
+        ctx.call_on_close(restore)
+        ctx.meta["rpmap.interrupted"] = interrupted
         # the command line as typed, stored with every result (sys.argv is wrong under CliRunner)
         ctx.meta["rpmap.argv"] = argv
         return ctx
 
     def invoke(self, ctx: click.Context):
         try:
-            return super().invoke(ctx)
+            result = super().invoke(ctx)
         except RpmapError as e:
             click.echo(f"rpmap: error: {e}", err=True)
             sys.exit(2)
+        except KeyboardInterrupt:
+            click.echo("rpmap: interrupted", err=True)
+            sys.exit(130)
+        if ctx.meta.get("rpmap.interrupted"):
+            click.echo("rpmap: interrupted", err=True)
+            sys.exit(130)
+        return result
 
 
 @click.group(
-    cls=RpmapGroup, commands_spec=COMMANDS, context_settings={"help_option_names": ["-h", "--help"]}
+    cls=RpmapGroup,
+    commands_spec=COMMANDS,
+    context_settings={"help_option_names": ["-h", "--help"], "auto_envvar_prefix": "RPMAP"},
 )
 @click.version_option(__version__, prog_name="rpmap")
-def main() -> None:
-    """Anti-backlash maps, drive forces and active stiffness of redundant parallel robots."""
+@click.option(
+    "-v",
+    "--verbose",
+    count=True,
+    help="Log to stderr: -v what is done (engine, chunks, resume, files), -vv debugging detail.",
+)
+def main(verbose: int) -> None:
+    """Anti-backlash maps, drive forces and active stiffness of redundant parallel robots.
+
+    Every option also takes its default from the environment: RPMAP_<COMMAND>_<OPTION>, e.g.
+    RPMAP_AREAS_JOBS=1 (sub-groups add their name: RPMAP_STIFFNESS_EVAL_JSON=1).
+    """
+    if verbose:
+        level = logging.INFO if verbose == 1 else logging.DEBUG
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("rpmap: %(levelname)s %(name)s: %(message)s"))
+        root = logging.getLogger("rpmap")
+        root.addHandler(handler)
+        root.setLevel(level)
+
+        def reset() -> None:  # in-process callers (tests, CliRunner) get the logger back as it was
+            root.removeHandler(handler)
+            root.setLevel(logging.NOTSET)
+
+        click.get_current_context().call_on_close(reset)

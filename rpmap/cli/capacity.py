@@ -2,28 +2,16 @@
 
 from __future__ import annotations
 
+import math
+import sys
 from pathlib import Path
 
 import click
 import numpy as np
 
-from rpmap.cli.common import command_line, robot_argument
+from rpmap.cli.common import FINITE_FLOAT, command_line, parse_floats, robot_argument
 from rpmap.errors import PoseError
-
-
-def parse_floats(text: str, what: str, counts: tuple[int, ...]) -> np.ndarray:
-    """``"1,2,3"`` → array; its length must be one of ``counts``."""
-    parts = [p for p in text.replace(" ", ",").split(",") if p.strip()]
-    try:
-        values = np.array([float(p) for p in parts], dtype=float)
-    except ValueError:
-        raise PoseError(f"{what} {text!r}: not a list of numbers") from None
-    if values.size not in counts:
-        want = " or ".join(str(c) for c in counts)
-        raise PoseError(f"{what} {text!r}: expected {want} values, got {values.size}")
-    if not np.all(np.isfinite(values)):
-        raise PoseError(f"{what} {text!r}: values must be finite")
-    return values
+from rpmap.outputfile import check_outputs, check_size_limit
 
 
 def capacity_options(f):
@@ -46,7 +34,7 @@ def capacity_options(f):
         click.option(
             "--load-ball",
             "ball",
-            type=float,
+            type=FINITE_FLOAT,
             default=0.0,
             show_default=True,
             help="Also every load within this radius of F_e (weighted norm).",
@@ -145,7 +133,7 @@ def summary_lines(cf, limit: int = 10) -> list[str]:
 )
 @click.option(
     "--singular-threshold",
-    type=float,
+    type=FINITE_FLOAT,
     default=1e-3,
     show_default=True,
     help="Reachable poses with sigma_min/sigma_max of J+ below this are not evaluated.",
@@ -154,8 +142,17 @@ def summary_lines(cf, limit: int = 10) -> list[str]:
     "--chunk-size",
     type=click.IntRange(min=1),
     default=None,
-    help="Poses per block [default: 4096].",
+    help="Poses per work unit [default: 1024, or the unfinished file's with --resume].",
 )
+@click.option(
+    "-j",
+    "--jobs",
+    type=click.IntRange(min=1),
+    default=2,
+    show_default=True,
+    help="Worker processes; the file is the same for any number.",
+)
+@click.option("--resume", is_flag=True, help="Continue the unfinished OUTPUT.partial of a run.")
 @click.option(
     "-o",
     "--output",
@@ -164,6 +161,7 @@ def summary_lines(cf, limit: int = 10) -> list[str]:
     help="Capacity file [default: <robot stem>.capacity.h5 in the current directory].",
 )
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar and no notes.")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON (docs/json.md).")
 def capacity(
     robot_file,
     grids,
@@ -174,8 +172,11 @@ def capacity(
     t_max_text,
     singular_threshold,
     chunk_size,
+    jobs,
+    resume,
     output,
     quiet,
+    as_json,
 ) -> None:
     """Anti-backlash load capacity of ROBOT.yaml over its workspace grid.
 
@@ -183,10 +184,12 @@ def capacity(
     can be added in any direction to the required loads while T_min <= D(s) T_a <= T_max still
     produces them (distance to the facets of the wrench zonotope); negative where the loads
     cannot be produced with s. Also the best sign vector per pose and its margin, the
-    backlash-free payload reserve. Results go to an HDF5 file (plot: rpmap plot capacity).
+    backlash-free payload reserve. Results go to an HDF5 file (OUTPUT.partial while it runs: an
+    interrupted run continues with --resume; plot: rpmap plot capacity).
     """
-    from rpmap.capacity import map_capacity
+
     from rpmap.grid import build_axes
+    from rpmap.jobs.capacity import map_capacity
     from rpmap.robot import load_robot
 
     if not singular_threshold >= 0:
@@ -206,19 +209,36 @@ def capacity(
             err=True,
         )
     out = Path(output) if output else Path(f"{Path(robot_file).stem}.capacity.h5")
-    cf = map_capacity(
-        robot,
-        axes,
-        str(out),
-        load=load,
-        weights=weights,
-        T_max=T_max,
-        singular_threshold=singular_threshold,
-        chunk_size=chunk_size,
-        command=command_line(),
-        progress=not quiet,
-    )
-    for line in summary_lines(cf):
-        click.echo(line)
+    check_outputs({"ROBOT.yaml": robot_file}, {"-o": out})
+    n_poses = math.prod(a.values.size for a in axes)
+    check_size_limit(out, n_poses * (4 * 2**robot.n + 18))
+    try:
+        cf = map_capacity(
+            robot,
+            axes,
+            out,
+            load=load,
+            weights=weights,
+            T_max=T_max,
+            singular_threshold=singular_threshold,
+            chunk_size=chunk_size,
+            command=command_line(),
+            progress=not quiet,
+            n_jobs=jobs,
+            resume=resume,
+        )
+    except KeyboardInterrupt:
+        click.echo(
+            f"interrupted: {out}.partial kept; continue with the same command and --resume",
+            err=True,
+        )
+        sys.exit(130)
+    if as_json:
+        from rpmap.cli.common import echo_json
+        from rpmap.cli.records import capacity_record
+
+        echo_json(capacity_record(cf, str(out)))
+    else:
+        click.echo("\n".join(summary_lines(cf)))
     if not quiet:
         click.echo(f"wrote {out}", err=True)

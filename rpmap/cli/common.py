@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
+import math
 import shlex
 import sys
 from pathlib import Path
@@ -11,8 +13,34 @@ from pathlib import Path
 import click
 import numpy as np
 
-from rpmap.errors import PoseError
+from rpmap.errors import PoseError, RpmapError
+from rpmap.inputfile import MAX_CSV_BYTES, read_text_file
 from rpmap.robot import Robot, load_robot
+
+#: Most poses one command takes as a list (``--poses FILE.csv``); a grid is the way to more.
+MAX_POSES_PER_CALL = 100_000
+
+
+class FiniteFloat(click.ParamType):
+    """A float option refusing NaN (and ±inf unless ``allow_inf``): one line, exit 2."""
+
+    name = "float"
+
+    def __init__(self, allow_inf: bool = False) -> None:
+        self.allow_inf = allow_inf
+
+    def convert(self, value, param, ctx) -> float:
+        number = click.FLOAT.convert(value, param, ctx)
+        if math.isnan(number) or (math.isinf(number) and not self.allow_inf):
+            option = param.opts[0] if param is not None and param.opts else "value"
+            kind = "a number ('inf' allowed)" if self.allow_inf else "a finite number"
+            raise RpmapError(f"{option} {value!r}: must be {kind}")
+        return number
+
+
+#: ``type=`` of every float option; ``FLOAT_OR_INF`` where ``inf`` means "no bound".
+FINITE_FLOAT = FiniteFloat()
+FLOAT_OR_INF = FiniteFloat(allow_inf=True)
 
 robot_argument = click.argument("robot_file", metavar="ROBOT.yaml", type=click.Path(dir_okay=False))
 
@@ -28,10 +56,31 @@ def open_robot(path: str) -> Robot:
     return load_robot(path)
 
 
+def _list_items(text: str) -> list[str]:
+    return [p.strip() for p in text.replace(" ", ",").split(",") if p.strip()]
+
+
+def parse_floats(text: str, what: str, counts: tuple[int, ...] | None = None) -> np.ndarray:
+    """``"1,2,3"`` (commas or spaces) → finite float array; its length must be one of ``counts``.
+
+    ``what`` names the option in messages (``--load``); PoseError for anything else.
+    """
+    try:
+        values = np.array([float(p) for p in _list_items(text)], dtype=float)
+    except ValueError:
+        raise PoseError(f"{what} {text!r}: not a list of numbers") from None
+    if counts is not None and values.size not in counts:
+        want = " or ".join(str(c) for c in counts)
+        raise PoseError(f"{what} {text!r}: expected {want} values, got {values.size}")
+    if not np.all(np.isfinite(values)):
+        raise PoseError(f"{what} {text!r}: values must be finite")
+    return values
+
+
 def parse_pose(robot: Robot, text: str) -> np.ndarray:
     """``"0.1,0.2,45"`` (coordinate order) or ``"x=0.1,y=0.2,psi_deg=45"``, file units → (m,) m/rad."""
     names = robot.file_coordinate_names()
-    parts = [p.strip() for p in text.replace(" ", ",").split(",") if p.strip()]
+    parts = _list_items(text)
     values: list[float | None] = [None] * robot.m
     try:
         if parts and all("=" in p for p in parts):
@@ -41,9 +90,11 @@ def parse_pose(robot: Robot, text: str) -> np.ndarray:
                     raise PoseError(
                         f"--pose {text!r}: unknown coordinate {key!r} (coordinates: {', '.join(names)})"
                     )
+                if values[names.index(key)] is not None:
+                    raise PoseError(f"--pose {text!r}: coordinate {key!r} given twice")
                 values[names.index(key)] = float(value)
         elif len(parts) == robot.m and not any("=" in p for p in parts):
-            values = [float(p) for p in parts]
+            values = list(parse_floats(text, "--pose"))
         else:
             raise PoseError(
                 f"--pose {text!r}: give {robot.m} values ({', '.join(names)}), in m and deg"
@@ -62,16 +113,20 @@ def parse_pose(robot: Robot, text: str) -> np.ndarray:
 def read_pose_csv(robot: Robot, path: str) -> np.ndarray:
     """A CSV with a header naming the coordinates (file names: ``x, y, psi_deg``) → (P, m) m/rad."""
     names = robot.file_coordinate_names()
-    try:
-        with open(path, newline="", encoding="utf-8") as f:
-            rows = list(csv.reader(f))
-    except OSError as e:
-        raise PoseError(f"{path}: cannot be read: {e.strerror}") from None
+    text = read_text_file(path, MAX_CSV_BYTES)
+    rows = []
+    for row in csv.reader(io.StringIO(text, newline="")):
+        rows.append(row)
+        if len(rows) > MAX_POSES_PER_CALL + 1:
+            raise PoseError(f"{path}: more than {MAX_POSES_PER_CALL} poses; give a grid for more")
     if not rows:
         raise PoseError(
             f"{path}: empty file; the first line must name the coordinates {', '.join(names)}"
         )
     header = [h.strip() for h in rows[0]]
+    repeated = sorted({h for h in header if h and header.count(h) > 1})
+    if repeated:
+        raise PoseError(f"{path}: line 1: column {', '.join(repeated)} given twice")
     missing = [n for n in names if n not in header]
     if missing:
         raise PoseError(
@@ -90,10 +145,10 @@ def read_pose_csv(robot: Robot, path: str) -> np.ndarray:
             ) from None
     if not poses:
         raise PoseError(f"{path}: no poses after the header")
-    poses = np.array(poses)
-    if not np.all(np.isfinite(poses)):
+    values = np.array(poses, dtype=float)
+    if not np.all(np.isfinite(values)):
         raise PoseError(f"{path}: poses must be finite numbers")
-    return robot.from_file_units(poses)
+    return robot.from_file_units(values)
 
 
 def to_jsonable(value):

@@ -39,7 +39,10 @@ def kinematics(
     robot = open_robot(robot_file)
     if (pose_text is None) == (poses_file is None):
         raise PoseError("give exactly one of --pose and --poses")
-    poses = parse_pose(robot, pose_text)[None] if pose_text else read_pose_csv(robot, poses_file)
+    if pose_text is not None:
+        poses = parse_pose(robot, pose_text)[None]
+    elif poses_file is not None:
+        poses = read_pose_csv(robot, poses_file)
     kin = evaluate_kinematics(robot, poses)
     failing = kin.first_failing_leg()
     units = {
@@ -60,11 +63,11 @@ def kinematics(
                 "conditioning": float(kin.conditioning[i]),
                 "phi": kin.phi[i],
                 "jacobian": kin.jacobian[i],
-                "hessian": kin.hessian[i],
+                "hessian": kin.hessians[i],
             }
         )
     if as_json:
-        echo_json(records[0] if pose_text else records)
+        echo_json(records[0] if pose_text is not None else records)
         return
     with np.printoptions(precision=6, suppress=False, linewidth=120):
         for rec in records:

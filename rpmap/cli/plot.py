@@ -15,6 +15,8 @@ PLOTS: list[tuple[str, str]] = [
     ("rpmap.cli.plot_capacity", "capacity"),
     ("rpmap.cli.plot_stiffness", "stiffness"),
     ("rpmap.cli.plot_trajectory", "trajectory"),
+    ("rpmap.cli.plot_simulation", "simulation"),
+    ("rpmap.cli.plot_design", "design"),
 ]
 
 

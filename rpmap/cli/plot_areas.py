@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from rpmap.cli.common import FINITE_FLOAT
+
 DEFAULT_DPI = 100
 
 map_argument = click.argument("map_file", metavar="MAP.h5", type=click.Path(dir_okay=False))
@@ -79,12 +81,13 @@ def _parse_axes(text: str | None, count: int) -> list[str] | None:
 
 
 def _read(map_file: str):
-    from rpmap.storage import read_map
+    from rpmap.io.areas import read_map
 
     return read_map(map_file)
 
 
 def _save(fig, output: str | None, map_file: str, suffix: str, dpi: int) -> Path:
+    from rpmap.outputfile import check_outputs
     from rpmap.plotting import save_figure
 
     if output is None:
@@ -92,6 +95,7 @@ def _save(fig, output: str | None, map_file: str, suffix: str, dpi: int) -> Path
         for ending in (".h5", ".areas"):
             stem = stem.removesuffix(ending)
         output = f"{stem}{suffix}.png"
+    check_outputs({"MAP.h5": map_file}, {"-o": output})
     return save_figure(fig, output, dpi=dpi)
 
 
@@ -147,7 +151,7 @@ def areas(
     "--at",
     "at",
     multiple=True,
-    type=float,
+    type=FINITE_FLOAT,
     metavar="VALUE",
     help="A value of --over (m or deg; nearest grid value); repeatable [default: --count values "
     "spread over its axis].",

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 import click
+import numpy as np
 
 from rpmap.errors import PoseError
+from rpmap.signs import fixed_signs_text
 
 
 def _parse_at(texts: tuple[str, ...]) -> dict[str, float]:
@@ -14,9 +18,12 @@ def _parse_at(texts: tuple[str, ...]) -> dict[str, float]:
         try:
             if not sep:
                 raise ValueError
-            out[name.strip()] = float(value)
+            number = float(value)
+            if not math.isfinite(number):
+                raise ValueError
+            out[name.strip()] = number
         except ValueError:
-            raise PoseError(f"--at {text!r}: expected NAME=VALUE (file units: m, deg)") from None
+            raise PoseError(f"--at {text!r}: expected NAME=VALUE, a finite number (file units: m, deg)") from None
     return out
 
 
@@ -72,10 +79,12 @@ def capacity(result_file: str, sign_text: str, at_texts: tuple[str, ...], output
     required loads are producible with reserve (the margin, N / N·m / weighted); red: they are
     not; blank: not evaluated (unreachable or singular poses).
     """
+    from rpmap.io.capacity import read_capacity
+    from rpmap.outputfile import check_outputs
     from rpmap.plotting import save_figure
     from rpmap.plotting.capacity import draw_capacity_map, slice_grid
-    from rpmap.storage_capacity import read_capacity
 
+    check_outputs({"FILE.h5": result_file}, {"-o": output})
     cf = read_capacity(result_file)
     k = _sign_index(sign_text, cf.sign_strings, cf.n)
     free, index, notes = slice_grid(cf.axes, _parse_at(at_texts))
@@ -86,6 +95,9 @@ def capacity(result_file: str, sign_text: str, at_texts: tuple[str, ...], output
         load_note = f", F = [{', '.join(f'{v:g}' for v in load['F'])}]"
     where = f" ({', '.join(notes)})" if notes else ""
     robot = cf.attrs.get("robot_name", "")
+    fixed = cf.attrs.get("fixed_signs")
+    if fixed is not None and np.any(fixed):
+        robot += f" (fixed signs {fixed_signs_text(fixed)})"
     if k is None:
         values = cf.best_margin[index]
         title = f"{robot}: best capacity margin{load_note}{where}"

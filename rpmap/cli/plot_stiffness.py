@@ -32,9 +32,11 @@ import click
 def stiffness(result_file: str, output: str, kind: str, entry: str) -> None:
     """Draw a stiffness result: active vs passive stiffness map, or the K_S surface on a circle."""
     from rpmap.errors import PoseError
+    from rpmap.io.stiffness import read_stiffness_file
+    from rpmap.outputfile import check_outputs
     from rpmap.plotting.stiffness import plot_directional_surface, plot_stiffness_map
-    from rpmap.storage_stiffness import read_stiffness_file
 
+    check_outputs({"RESULT.h5": result_file}, {"-o": output})
     sf = read_stiffness_file(result_file)
     if kind == "auto":
         kind = "circle" if sf.attrs.get("circle") is not None else "map"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import click
 
 
@@ -21,16 +23,19 @@ def trajectory(result_file: str, output: str, no_perturbed: bool) -> None:
     For a result of ``rpmap trajectory --areas MAP.h5``, a second panel shows the path over the
     area used, read from the map file named in the result (the path alone if it is gone).
     """
-    from pathlib import Path
 
     from rpmap.errors import ResultFileError
+    from rpmap.io.areas import read_map
+    from rpmap.io.trajectory import read_trajectory_file
+    from rpmap.outputfile import check_outputs
     from rpmap.plotting.trajectory import plot_drive_forces
-    from rpmap.storage import read_map
-    from rpmap.storage_trajectory import read_trajectory_file
 
+    check_outputs({"RESULT.h5": result_file}, {"-o": output})
     tf = read_trajectory_file(result_file)
     area_map, message = None, ""
     map_path = str(tf.attrs.get("areas_path", ""))
+    if map_path:
+        check_outputs({"the map it names": map_path}, {"-o": output})
     if map_path:
         if not Path(map_path).exists():
             message = f"map file {map_path} is gone: path only"

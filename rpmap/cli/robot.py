@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import click
 import numpy as np
 
-from rpmap.cli.common import open_robot, parse_pose, robot_argument
+from rpmap.cli.common import echo_json, open_robot, parse_pose, robot_argument
+from rpmap.cli.records import robot_record
+from rpmap.outputfile import check_outputs
+
+json_option = click.option(
+    "--json", "as_json", is_flag=True, help="Print the result as JSON (docs/json.md)."
+)
 
 
 @click.group()
@@ -15,17 +23,25 @@ def robot() -> None:
 
 @robot.command()
 @robot_argument
-def check(robot_file: str) -> None:
+@json_option
+def check(robot_file: str, as_json: bool) -> None:
     """Validate ROBOT.yaml: exit 0 when valid, 2 with one line naming the key when not."""
     r = open_robot(robot_file)
+    if as_json:
+        echo_json({"path": robot_file, "ok": True, "name": r.name, "n": r.n, "m": r.m})
+        return
     click.echo(f"{robot_file}: ok ({r.name}: n = {r.n} drives, m = {r.m} coordinates)")
 
 
 @robot.command()
 @robot_argument
-def show(robot_file: str) -> None:
+@json_option
+def show(robot_file: str, as_json: bool) -> None:
     """Print n, m, the legs, drive limits and the default grid."""
     r = open_robot(robot_file)
+    if as_json:
+        echo_json(robot_record(r, robot_file))
+        return
     click.echo(f"robot {r.name} ({robot_file})")
     click.echo(
         f"  platform {r.platform.name}: m = {r.m} coordinates {', '.join(r.file_coordinate_names())}"
@@ -63,10 +79,40 @@ def draw(robot_file: str, pose_text: str | None, output: str) -> None:
     from rpmap.plotting import save_figure
     from rpmap.plotting.robot import draw_robot
 
+    check_outputs({"ROBOT.yaml": robot_file}, {"-o": output})
     r = open_robot(robot_file)
-    if pose_text:
+    if pose_text is not None:
         pose = parse_pose(r, pose_text)
     else:
         pose = np.array([0.5 * (a.values[0] + a.values[-1]) for a in r.workspace])
     path = save_figure(draw_robot(r, pose), output)
     click.echo(f"wrote {path}")
+
+
+@robot.group(name="import")
+def import_() -> None:
+    """Convert robot models of other tools into rpmap robot files."""
+
+
+@import_.command()
+@click.argument("bodies", type=click.Path(exists=True, dir_okay=False), metavar="BODIES.xml")
+@click.argument("cables", type=click.Path(exists=True, dir_okay=False), metavar="CABLES.xml")
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False), required=True, help="The robot YAML file."
+)
+@click.option("--name", default=None, help="Robot name [default: from BODIES.xml's file name].")
+def caspr(bodies: str, cables: str, output: str, name: str | None) -> None:
+    """Import a CASPR model: one rigid body held by ideal cables (the default cable set).
+
+    Attachments, force_min/force_max, mass, centre of mass and inertia are converted; anything
+    else (several links, pulleys, other cable models, operational spaces) is refused with one
+    line naming the element. The file written is checked like every robot file.
+    """
+
+    from rpmap.robot import load_robot_text
+    from rpmap.robot.caspr import caspr_to_yaml
+
+    text = caspr_to_yaml(bodies, cables, name)
+    robot = load_robot_text(text, output)
+    Path(output).write_text(text)
+    click.echo(f"wrote {output} ({robot.name}: n = {robot.n} cables, m = {robot.m})")

@@ -14,16 +14,14 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
+from rpmap._typing import BoolArray, FloatArray, JsonValue
 from rpmap.errors import PoseError, RpmapError
-from rpmap.signs import MAX_DRIVES, expand_canonical
-
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
+from rpmap.signs import MAX_DRIVES, expand_canonical, sign_matrix
 
 #: Largest ratio T_as,i / T_min,i allowed where T_max,i is infinite. The thesis's maps used
 #: T_min = 1e-6 with no T_max; the unbounded homogeneous test is ill-posed in floating point at
@@ -273,7 +271,7 @@ def classify_solutions(
     outcome[certified] = NOT_GOOD
     rest = np.flatnonzero(~certified)
     if rest.size:
-        good = verify_point(A[rest], T[rest], lo, hi)
+        good = np.asarray(verify_point(A[rest], T[rest], lo, hi), dtype=bool)  # (K',) here
         unproved = rest[~good]
         if unproved.size:
             polished = polish_point(A[unproved], T[unproved], lo, hi)
@@ -362,13 +360,24 @@ class FeasibilityResult:
 
     @classmethod
     def from_canonical(
-        cls, good_half: BoolArray, undecided_half: BoolArray, **kwargs: object
+        cls,
+        good_half: BoolArray,
+        undecided_half: BoolArray,
+        engine: str,
+        solver: str = "",
+        n_solves: int = 0,
+        n_retries: int = 0,
+        stats: dict[str, Any] | None = None,
     ) -> FeasibilityResult:
         """Build the full result from the canonical half (P, 2**(n-1)) by s <=> -s symmetry."""
         return cls(
             good=expand_canonical(np.asarray(good_half, dtype=bool)),
             undecided=expand_canonical(np.asarray(undecided_half, dtype=bool)),
-            **kwargs,
+            engine=engine,
+            solver=solver,
+            n_solves=n_solves,
+            n_retries=n_retries,
+            stats={} if stats is None else stats,
         )
 
     @property
@@ -406,15 +415,73 @@ class FeasibilityResult:
 
 
 class FeasibilityEngine(Protocol):
-    """What every engine provides: a name and a batched test."""
+    """What every engine declares: the runner (:mod:`rpmap.jobs`) and the CLI use nothing else.
 
-    name: str
-    solver: str
-    tolerances: dict[str, float]
+    Attributes
+    ----------
+    name
+        Registry key (:data:`rpmap.feasibility.ENGINES`), stored with every map.
+    solver
+        Solver (or method) of the first attempt, "" for a solver-free engine.
+    max_force_ratio
+        T_max_eff / T_min where T_max is infinite (stored with every map).
+    """
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def solver(self) -> str: ...
+
+    @property
+    def max_force_ratio(self) -> float: ...
+
+    def settings(self) -> dict[str, JsonValue]:
+        """Everything else that defines the engine's answers (named tolerances, method, solver
+        options; JSON values), stored as provenance and compared on ``--resume``."""
+        ...
+
+    def runs_in_threads(self, n: int, m: int) -> bool:
+        """True when :meth:`test_bits` with ``compiled=True`` does all its work in nogil compiled
+        kernels for n drives and m coordinates (the runner then uses threads, not processes)."""
+        ...
+
+    def seconds_per_pose(self, n: int, m: int, compiled: bool = True) -> float:
+        """Rough wall time of one pose on the reference machine (benchmarks/RESULTS.md),
+        kinematics included, for the cost model (:mod:`rpmap.jobs.cost`)."""
+        ...
+
+    def solves_per_pose(self, n: int) -> int:
+        """Solver problems per pose (one per canonical sign vector), 0 for a solver-free engine."""
+        ...
 
     def test(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:
         """Decide every sign vector at every pose; ``jacobians`` (P, n, m) J⁺ = dΦ/dX."""
         ...
+
+    def test_bits(
+        self, jacobians: FloatArray, bounds: DriveBounds, compiled: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`test` bit-packed, as stored in a map: good and undecided, each
+        (P, ceil(2**n / 8)) uint8, bit order "little" (bit k of a row is sign vector k), never
+        both set. ``compiled``: the compiled kernels may be used (same answers)."""
+        ...
+
+
+def pack_bits(good: BoolArray, undecided: BoolArray) -> tuple[np.ndarray, np.ndarray]:
+    """(P, S) good and undecided tables -> bit-packed (P, ceil(S / 8)) uint8 (bit order
+    "little"), good cleared where undecided; for :meth:`FeasibilityEngine.test_bits`."""
+    g = np.asarray(good, dtype=bool)
+    u = np.asarray(undecided, dtype=bool)
+    return (
+        np.packbits(g & ~u, axis=-1, bitorder="little"),
+        np.packbits(u, axis=-1, bitorder="little"),
+    )
+
+
+def pack_result(result: FeasibilityResult) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pack_bits` of a result's ``good`` and ``undecided`` tables."""
+    return pack_bits(result.good, result.undecided)
 
 
 def check_jacobians(jacobians: npt.ArrayLike, bounds: DriveBounds) -> FloatArray:
@@ -463,7 +530,6 @@ Attempt = Callable[[FloatArray, FloatArray, FloatArray], tuple[int, bool]]
 @functools.cache
 def canonical_signs(n: int) -> FloatArray:
     """Shape (2**(n−1), n) float, read-only: the canonical sign vectors (drive 0 '+')."""
-    from rpmap.signs import sign_matrix
 
     signs = sign_matrix(n)[: 2 ** (n - 1)].astype(np.float64)
     signs.setflags(write=False)

@@ -23,15 +23,13 @@ feasible within that relative tolerance), so the two methods decide the same pro
 from __future__ import annotations
 
 from itertools import combinations
+from math import comb
 
 import numpy as np
-import numpy.typing as npt
 
-from rpmap.errors import PoseError
+from rpmap._typing import BoolArray, FloatArray
+from rpmap.errors import PoseError, SolverError
 from rpmap.signs import drive_bits
-
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
 
 #: Bounds are relaxed by this relative amount (the vertex method's BOX_RTOL).
 BOX_RTOL = 1e-9
@@ -147,7 +145,6 @@ def _mark_exact(
     heavy_negative = (a < 0) & (weight >= allowed)
     base = int(bit[heavy_negative].sum())
     if light.size > MAX_FREE:
-        from rpmap.errors import SolverError
 
         raise SolverError(
             f"a facet with {light.size} free drives would mark 2^{light.size} sign vectors; "
@@ -181,6 +178,5 @@ def good_half_facets(J: FloatArray, lo: FloatArray, hi: FloatArray) -> BoolArray
 
 def facet_work(n: int, m: int) -> int:
     """Marks per pose of the facet method (for choosing between methods)."""
-    from math import comb
 
     return comb(n, m - 1) * 2 ** (m - 1) * 2

@@ -1,9 +1,10 @@
 """Anti-backlash test as one feasibility LP per pose and canonical sign vector (HiGHS).
 
-Problem (scaled by ``max(T_max_eff)`` so that every force is <= 1 and HiGHS's absolute tolerances
-are relative to the largest allowed force; equality rows normalised to unit length):
+Problem, in the variables x = T_as / T_min (:func:`scale_to_lower_bounds`: every lower bound is 1,
+so HiGHS's absolute tolerances are small against it; the rows of J⁺ᵀ D(s) D(T_min) normalised to
+unit length; the test is homogeneous, only the ratio T_max / T_min matters):
 
-    find T_as:  (J⁺ᵀ D(s)) T_as = 0,   T_min <= T_as <= T_max_eff.
+    find x:  (J⁺ᵀ D(s) D(T_min)) x = 0,   1 <= x <= T_max_eff / T_min.
 
 HiGHS solves it in the always-feasible *phase-1 form* (elastic equality rows):
 
@@ -15,8 +16,9 @@ certificate is checked first: it is exact, a point only holds within ``VERIFY_RT
 - the point T (as returned, or polished by ``base.polish_point``) satisfies the constraints
   (``base.verify_point``) -> good;
 - the duals y of the equality rows (``res.eqlin.marginals``) are a Farkas certificate
-  (``base.verify_infeasibility``: Aᵀy has one strict sign of its product with every T of the
-  box) -> not good; at an optimum with a positive objective they are one;
+  (:func:`certify_infeasibility`: Aᵀy has one strict sign of its product with every T of the
+  box, checked in floats with a rounding allowance, else in exact rational arithmetic) -> not
+  good; at an optimum with a positive objective they are one;
 - anything else (status 1 iteration limit, 4 numerical difficulties, neither proof) -> retried
   once with the other HiGHS method -> still not decided -> undecided.
 
@@ -29,8 +31,8 @@ workers). A test left open is solved alone by ``scipy.optimize.linprog`` with th
 then with the retry method (the per-test path of earlier versions); still open -> undecided.
 
 Why the polish: HiGHS meets ``LP_FEASIBILITY_TOL`` in absolute terms on the scaled problem, but
-``verify_point`` asks for an equality residual below ``VERIFY_RTOL * min(lo)``; with
-T_min / T_max = 5e-8 (crosshead) that is 5e-12, and HiGHS's optimal points (residual ~7e-11, or
+``verify_point`` asks for an equality residual below ``VERIFY_RTOL * min(lo)``; in the earlier
+scaling by max(T_max) with T_min / T_max = 5e-8 (crosshead) that was 5e-12, and HiGHS's optimal points (residual ~7e-11, or
 from the interior-point retry a lower bound missed by 1.4e-4 relative) failed it on every method:
 correct "good" answers ended undecided (78 crosshead poses). ``polish_point`` projects the point
 onto null(A) and scales it onto the lower bounds (the test is homogeneous), which verifies
@@ -44,9 +46,11 @@ import os
 import sys
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
+from fractions import Fraction
 
 import numpy as np
 
+from rpmap._typing import JsonValue
 from rpmap.errors import SolverError
 from rpmap.feasibility.base import (
     FARKAS_RTOL,
@@ -55,22 +59,27 @@ from rpmap.feasibility.base import (
     NOT_GOOD,
     UNDECIDED,
     VERIFY_RTOL,
+    BoolArray,
     DriveBounds,
     FeasibilityResult,
     FloatArray,
     ScaledTests,
     classify_solutions,
+    pack_result,
     polish_point,
     retry_each_undecided,
     verify_infeasibility,
     verify_point,
 )
 
-#: HiGHS primal feasibility tolerance on the scaled problem (forces <= 1). Must be well below
-#: T_min / T_max_eff (>= 1 / MAX_FORCE_RATIO = 1e-6 by default).
+#: HiGHS primal feasibility tolerance on the scaled problem (lower bounds 1, see
+#: :func:`scale_to_lower_bounds`): well below the lower bounds at any force ratio.
 LP_FEASIBILITY_TOL = 1e-10
 
 LP_METHODS = ("highs", "highs-ds", "highs-ipm")
+#: Seconds per LP (one pose, one canonical sign vector) on the reference machine
+#: (benchmarks/RESULTS.md), rounded up: estimates, not promises.
+SECONDS_PER_LP = 1.5e-4
 
 __all__ = ["GOOD", "NOT_GOOD", "UNDECIDED", "LPEngine", "BlockLP", "solve_lp_feasibility"]
 
@@ -86,7 +95,7 @@ VERIFY_BLOCK_TESTS = 4096
 
 #: HiGHS options of the block LPs (besides the tolerance): no presolve (nothing to remove), no
 #: scaling (rows are unit already, bounds <= 1; measured 20 % faster), silent.
-LP_BLOCK_OPTIONS = {"presolve": "off", "simplex_scale_strategy": 0, "output_flag": False}
+LP_BLOCK_OPTIONS: dict[str, bool | float | str] = {"presolve": "off", "simplex_scale_strategy": 0, "output_flag": False}
 
 #: linprog option names and the HiGHS options they are (for ``LPEngine(options=...)``).
 LINPROG_TO_HIGHS = {
@@ -134,12 +143,104 @@ def solve_lp_feasibility(
     if res.status != 0 or res.x is None:
         return UNDECIDED
     duals = getattr(getattr(res, "eqlin", None), "marginals", None)
-    if verify_infeasibility(A, duals, lo, hi):  # first: exact, a point holds within VERIFY_RTOL
+    if certify_infeasibility(A, duals, lo, hi):  # first: exact, a point holds within VERIFY_RTOL
         return NOT_GOOD
     T = res.x[:n]
     if verify_point(A, T, lo, hi) or verify_point(A, polish_point(A, T, lo, hi), lo, hi):
         return GOOD
     return UNDECIDED
+
+
+def scale_to_lower_bounds(tests: ScaledTests) -> ScaledTests:
+    """The same tests in the variables x = T / T_min: bounds 1 <= x <= T_max_eff / T_min.
+
+    The rows of ``A D(T_min)`` are scaled to unit length again. HiGHS's absolute tolerances
+    (:data:`LP_FEASIBILITY_TOL`) are then small against the lower bound, the one that decides
+    (the test is homogeneous: only the force ratio T_max / T_min matters, not the scale). In the
+    scaling by ``max(T_max_eff)`` a lower bound of T_min / T_max = 1e-15 (T_min 1e-9, T_max 1e6)
+    lies below the tolerances, and a quarter of planar_4rr's tests ended undecided.
+
+    Parameters
+    ----------
+    tests
+        Shape (P, m, n) rows with bounds ``lo``, ``hi`` (n,), any common scale.
+    """
+    return ScaledTests(
+        _unit_rows(tests.A * tests.lo), tests.signs, np.ones_like(tests.lo), tests.hi / tests.lo
+    )
+
+
+def _unit_rows(A: FloatArray) -> FloatArray:
+    """A (..., m, n) with every row scaled to unit length (zero rows kept)."""
+    norms = np.linalg.norm(A, axis=-1, keepdims=True)
+    return A / np.where(norms > 0, norms, 1.0)
+
+
+def decide_by_lp(A: FloatArray, lo: FloatArray, hi: FloatArray) -> tuple[int, bool]:
+    """One test by this engine's HiGHS LP: the last attempt of the qp engine's retry chain.
+
+    Scaled to lower bounds 1 as in :func:`scale_to_lower_bounds`, solved by dual simplex, then
+    by interior point; every answer verified (a point, or a certificate checked exactly).
+
+    Parameters
+    ----------
+    A
+        Shape (m, n): J⁺ᵀ D(s) with unit rows.
+    lo, hi
+        Shape (n,): bounds in any common scale, 0 < lo <= hi.
+
+    Returns
+    -------
+    outcome, unconfirmed
+        GOOD, NOT_GOOD or UNDECIDED, and False (no unverified claim is ever counted here): the
+        ``base.Attempt`` signature.
+    """
+    A_x, hi_x = _unit_rows(A * lo), hi / lo
+    for method in ("highs-ds", "highs-ipm"):
+        outcome = solve_lp_feasibility(A_x, np.ones_like(lo), hi_x, method)
+        if outcome != UNDECIDED:
+            return outcome, False
+    return UNDECIDED, False
+
+
+def certify_infeasibility(
+    A: FloatArray, y: FloatArray | None, lo: FloatArray, hi: FloatArray
+) -> bool | BoolArray:
+    """``base.verify_infeasibility``, and where it fails, the same Farkas test in exact arithmetic.
+
+    With a wide box (T_max / T_min = 1e15) a simplex certificate has c = Aᵀy exactly 0 at its
+    basic columns; the float check must take such an entry at its worst rounding, which costs
+    ``FARKAS_RTOL (|A|ᵀ|y|)_i hi_i`` and exceeds the proof. In rational arithmetic (the floats of
+    A, y, lo, hi taken exactly) ``sum_i min(c_i lo_i, c_i hi_i) > 0`` for c or -c is a proof
+    with no rounding at all. Same arguments and shapes as ``verify_infeasibility``.
+    """
+    proved = verify_infeasibility(A, y, lo, hi)
+    if y is None or np.ndim(A) == 2:
+        return bool(proved) or _certifies_exactly(A, y, lo, hi)
+    proved = np.broadcast_to(np.asarray(proved, dtype=bool), (np.shape(A)[0],)).copy()
+    for k in np.flatnonzero(~proved):
+        proved[k] = _certifies_exactly(A[k], y[k], lo, hi)
+    return proved
+
+
+def _certifies_exactly(A: FloatArray, y: FloatArray | None, lo: FloatArray, hi: FloatArray) -> bool:
+    """The Farkas test of one certificate y (m,) for A (m, n) in rational arithmetic."""
+    if y is None or np.shape(y) != (A.shape[0],) or not np.all(np.isfinite(y)):
+        return False
+    y_exact = [Fraction(float(v)) for v in y]
+    c = [
+        sum((Fraction(float(a)) * v for a, v in zip(column, y_exact)), Fraction(0))
+        for column in A.T
+    ]
+    bounds = [(Fraction(float(low)), Fraction(float(high))) for low, high in zip(lo, hi)]
+    for sign in (1, -1):
+        bottom = sum(
+            (min(sign * ci * low, sign * ci * high) for ci, (low, high) in zip(c, bounds)),
+            Fraction(0),
+        )
+        if bottom > 0:
+            return True
+    return False
 
 
 @contextmanager
@@ -191,7 +292,7 @@ class BlockLP:
 
         with _stdout_silenced():
             self.highs = highspy.Highs()
-        settings = {
+        settings: dict[str, bool | float | str] = {
             **LP_BLOCK_OPTIONS,
             "primal_feasibility_tolerance": LP_FEASIBILITY_TOL,
             "solver": HIGHS_SOLVER_OF_METHOD[method],
@@ -288,6 +389,7 @@ class LPEngine:
     """
 
     name = "lp"
+    max_force_ratio = MAX_FORCE_RATIO
 
     def __init__(
         self,
@@ -319,15 +421,38 @@ class LPEngine:
         """linprog method of the first attempt."""
         return self.method
 
-    @property
-    def tolerances(self) -> dict[str, float]:
-        """The named tolerances this engine decides with (for result-file metadata)."""
-        return {
+    def settings(self) -> dict[str, JsonValue]:
+        """The named tolerances, the retry method and the linprog options this engine decides
+        with (map provenance)."""
+        out: dict[str, JsonValue] = {
             "MAX_FORCE_RATIO": MAX_FORCE_RATIO,
             "LP_FEASIBILITY_TOL": LP_FEASIBILITY_TOL,
             "VERIFY_RTOL": VERIFY_RTOL,
             "FARKAS_RTOL": FARKAS_RTOL,
+            "retry_method": self.retry_method,
         }
+        for key, options in (("options", self.options), ("retry_options", self.retry_options)):
+            if options:
+                out[key] = {str(k): v for k, v in sorted(options.items())}
+        return out
+
+    def runs_in_threads(self, n: int, m: int) -> bool:
+        """False: the LPs run in HiGHS under the interpreter's control (worker processes)."""
+        return False
+
+    def seconds_per_pose(self, n: int, m: int, compiled: bool = True) -> float:
+        """``SECONDS_PER_LP`` per canonical sign vector."""
+        return SECONDS_PER_LP * 2.0 ** (n - 1)
+
+    def solves_per_pose(self, n: int) -> int:
+        """One LP per canonical sign vector: 2**(n − 1)."""
+        return 2 ** (n - 1)
+
+    def test_bits(
+        self, jacobians: FloatArray, bounds: DriveBounds, compiled: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`test`, bit-packed (see :meth:`FeasibilityEngine.test_bits`)."""
+        return pack_result(self.test(jacobians, bounds))
 
     def test(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:
         """Decide every sign vector at every pose; see :class:`FeasibilityResult`.
@@ -339,7 +464,7 @@ class LPEngine:
         bounds
             Drive bounds T_min, T_max (n,).
         """
-        tests = ScaledTests.build(jacobians, bounds)
+        tests = scale_to_lower_bounds(ScaledTests.build(jacobians, bounds))
         P, S = tests.shape
         n, m = tests.signs.shape[1], tests.A.shape[1]
         per_lp = max(1, LP_BLOCK_COLUMNS // (n + 2 * m))
@@ -367,7 +492,7 @@ class LPEngine:
                 y[a:b].reshape(-1, m),
                 tests.lo,
                 tests.hi,
-                verify_infeasibility,
+                certify_infeasibility,
             ).reshape(b - a, S)
         # a test left open: the same method alone, then the retry method (linprog, per test)
         attempts = [

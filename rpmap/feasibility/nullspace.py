@@ -83,6 +83,7 @@ from math import comb
 
 import numpy as np
 
+from rpmap._typing import JsonValue
 from rpmap.errors import SolverError
 from rpmap.feasibility.base import (
     MAX_FORCE_RATIO,
@@ -121,6 +122,9 @@ ANGLE_EPS = 1e-13
 FAST_BLOCK = 4096
 
 METHODS = ("fast", "vertices")
+#: Seconds per pose of a map (kinematics included) with the compiled kernels / with numpy, on the
+#: reference machine (benchmarks/RESULTS.md), rounded up: estimates, not promises.
+SECONDS_PER_POSE = {True: 3e-6, False: 1.5e-5}
 
 
 def null_space_bases(J: FloatArray) -> tuple[FloatArray, np.ndarray]:
@@ -422,10 +426,12 @@ class NullspaceEngine:
         self.method = method
         self.compiled = compiled
 
-    @property
-    def tolerances(self) -> dict[str, float]:
-        """The named tolerances this engine decides with (for result-file metadata)."""
+    max_force_ratio = MAX_FORCE_RATIO
+
+    def settings(self) -> dict[str, JsonValue]:
+        """The method and the named tolerances this engine decides with (map provenance)."""
         return {
+            "method": self.method,
             "MAX_FORCE_RATIO": MAX_FORCE_RATIO,
             "RANK_RTOL": RANK_RTOL,
             "BOX_RTOL": BOX_RTOL,
@@ -435,6 +441,15 @@ class NullspaceEngine:
             "QUICK_PROBE_WIDTH": QUICK_PROBE_WIDTH,
             "ANGLE_EPS": ANGLE_EPS,
         }
+
+    def seconds_per_pose(self, n: int, m: int, compiled: bool = True) -> float:
+        """Per pose, kinematics included (benchmarks/RESULTS.md, rounded up): 3 µs with the
+        compiled kernels, 15 µs with numpy, growing as 2**(n − 8) beyond 8 drives."""
+        return SECONDS_PER_POSE[bool(compiled)] * max(1.0, 2.0 ** (n - 8))
+
+    def solves_per_pose(self, n: int) -> int:
+        """0: no solver problem, every sign vector is decided at once."""
+        return 0
 
     def test_canonical(self, jacobians: FloatArray, bounds: DriveBounds) -> tuple[BoolArray, dict]:
         """The canonical half (P, 2**(n-1)) of the good table and statistics; see :meth:`test`."""
@@ -476,21 +491,22 @@ class NullspaceEngine:
         ranks = {k: c for k, c in sorted(ranks.items()) if c}
         return half, {"poses_by_rank": ranks, "poses_by_method": counts}
 
-    def uses_kernel(self, n: int, m: int) -> bool:
-        """Whether :meth:`test_packed` runs the compiled kernel for n drives and m coordinates."""
+    def runs_in_threads(self, n: int, m: int) -> bool:
+        """Whether :meth:`test_packed` runs the compiled (nogil) kernel for n drives and m
+        coordinates."""
         return self.compiled and self.method == "fast" and 1 <= n - m <= 2
 
     def test_packed(self, jacobians: FloatArray, bounds: DriveBounds) -> np.ndarray:
         """The whole good table, bit-packed: (P, ceil(2**n / 8)) uint8, bit order "little"
         (bit k of the row is sign vector k); the same answers as :meth:`test`.
 
-        With the compiled kernel (:meth:`uses_kernel`) the fast method runs per pose in numba and
+        With the compiled kernel (:meth:`runs_in_threads`) the fast method runs per pose in numba and
         only the poses it leaves undecided go through :meth:`test_canonical`.
         """
         J = check_jacobians(jacobians, bounds)
         P, n, m = J.shape
         S = 2**n
-        if not self.uses_kernel(n, m):
+        if not self.runs_in_threads(n, m):
             half, _ = self.test_canonical(J, bounds)
             return np.packbits(np.concatenate([half, half[:, ::-1]], axis=1), axis=-1,
                                bitorder="little")
@@ -510,6 +526,19 @@ class NullspaceEngine:
             bits[slow] = np.packbits(np.concatenate([half, half[:, ::-1]], axis=1), axis=-1,
                                      bitorder="little")
         return bits
+
+    def test_bits(
+        self, jacobians: FloatArray, bounds: DriveBounds, compiled: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Good and undecided tables bit-packed (P, ceil(2**n / 8)) uint8, undecided all 0:
+        :meth:`test_packed` when ``compiled``, else the numpy :meth:`test_canonical`."""
+        if compiled:
+            good = self.test_packed(jacobians, bounds)
+        else:
+            half, _ = self.test_canonical(jacobians, bounds)
+            good = np.packbits(np.concatenate([half, half[:, ::-1]], axis=1), axis=-1,
+                               bitorder="little")
+        return good, np.zeros_like(good)
 
     def test(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:
         """Decide every sign vector at every pose.

@@ -20,8 +20,9 @@ Classification of one solve, both outcomes verified by us, never taken on the so
   a solver *status* of primal infeasibility without a valid certificate is not trusted (piqp
   reports false infeasibility on feasible sign vectors needing force ratios ~1e5 when the problem
   is scaled by T_min; such claims are counted in ``stats["unconfirmed_infeasible"]``);
-- anything else (iteration limit, numerical trouble, an inaccurate "solved") -> retried once with
-  the fallback solver -> still not decided -> undecided.
+- anything else (iteration limit, numerical trouble, an inaccurate "solved") -> retried along a
+  chain: piqp (when it was not the first solver), the fallback solver (clarabel), then the lp
+  engine's HiGHS test (``lp.decide_by_lp``, also verified) -> still not decided -> undecided.
 The statuses read for the count: piqp ``PIQP_PRIMAL_INFEASIBLE``, osqp ``OSQP_PRIMAL_INFEASIBLE``,
 clarabel ``PrimalInfeasible``; qpsolvers does not expose the status of highs and daqp.
 
@@ -36,8 +37,8 @@ problems and runs to its iteration limit (250), but its dual is a Farkas certifi
 iterations, and a feasible test is solved in ~5-10. The points and certificates of all tests are
 then verified at once in numpy (``base.classify_solutions``, same rules as above). A test left
 open is solved again per test, by piqp with its full iteration budget, then by the fallback solver
-through qpsolvers; what is still open is undecided. A solver stopped early is therefore never
-read as "no": an iteration limit only costs a retry.
+through qpsolvers, then by the lp engine's HiGHS test; what is still open is undecided. A solver
+stopped early is therefore never read as "no": an iteration limit only costs a retry.
 
 History (why the polish and the per-entry Farkas rule): with T_min / T_max_eff far below the
 solvers' absolute tolerances the engine left correct answers undecided, and maps (which keep
@@ -56,6 +57,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from rpmap._typing import JsonValue
 from rpmap.errors import SolverError
 from rpmap.feasibility.base import (
     FARKAS_RTOL,
@@ -64,19 +66,25 @@ from rpmap.feasibility.base import (
     NOT_GOOD,
     UNDECIDED,
     VERIFY_RTOL,
+    Attempt,
     DriveBounds,
     FeasibilityResult,
     FloatArray,
     ScaledTests,
     classify_solutions,
     decide_each_sign,
+    pack_result,
     polish_point,
     retry_each_undecided,
     verify_infeasibility,
     verify_point,
 )
+from rpmap.feasibility.lp import decide_by_lp
 
 DEFAULT_QP_SOLVER = "piqp"
+#: Seconds per QP (one pose, one canonical sign vector) on the reference machine
+#: (benchmarks/RESULTS.md), rounded up: estimates, not promises.
+SECONDS_PER_QP = 1e-4
 
 #: pip package that provides each qpsolvers backend (for the "not installed" message).
 SOLVER_PACKAGES = {
@@ -285,7 +293,8 @@ class QPEngine:
     settings
         Solver settings of the first attempt.
     fallback
-        Backend of the retry; default "clarabel" (or "piqp" when the first is "clarabel").
+        Backend of the only retry. Default: the chain piqp (unless it is the first solver),
+        "clarabel" (or "piqp" when the first is "clarabel"), then the lp engine's HiGHS test.
     fallback_settings
         Solver settings of the retry.
 
@@ -296,6 +305,7 @@ class QPEngine:
     """
 
     name = "qp"
+    max_force_ratio = MAX_FORCE_RATIO
 
     def __init__(
         self,
@@ -306,13 +316,14 @@ class QPEngine:
     ) -> None:
         self.solver = solver or DEFAULT_QP_SOLVER
         self.fallback = fallback or ("piqp" if self.solver == "clarabel" else "clarabel")
+        self._chain = fallback is None  # a named fallback is the only retry (see _retry_chain)
         _check_installed(self.solver)
         _check_installed(self.fallback)
-        self.settings = dict(settings or {})
+        self.solver_settings = dict(settings or {})
         if solver == "highs":
             # HiGHS's QP solver can run without end on some degenerate problems: a time limit
             # turns that into an undecided answer (then retried with the fallback solver).
-            self.settings.setdefault("time_limit", HIGHS_TIME_LIMIT)
+            self.solver_settings.setdefault("time_limit", HIGHS_TIME_LIMIT)
         self.fallback_settings = dict(fallback_settings or {})
         self._workspaces: dict = {}  # piqp workspaces by (n, m, bounds, max_iter): not pickled
 
@@ -321,14 +332,41 @@ class QPEngine:
         state["_workspaces"] = {}
         return state
 
-    @property
-    def tolerances(self) -> dict[str, float]:
-        """The named tolerances this engine decides with (for result-file metadata)."""
-        return {
+    def settings(self) -> dict[str, JsonValue]:
+        """The named tolerances, the retries (the fallback solver; ``retry_chain``: the default
+        chain of :meth:`_retry_chain`) and the solver settings this engine decides with (map
+        provenance)."""
+        out: dict[str, JsonValue] = {
             "MAX_FORCE_RATIO": MAX_FORCE_RATIO,
             "VERIFY_RTOL": VERIFY_RTOL,
             "FARKAS_RTOL": FARKAS_RTOL,
+            "fallback": self.fallback,
+            "retry_chain": self._chain,
         }
+        for key, options in (
+            ("settings", self.solver_settings), ("fallback_settings", self.fallback_settings)
+        ):
+            if options:
+                out[key] = {str(k): v for k, v in sorted(options.items())}
+        return out
+
+    def runs_in_threads(self, n: int, m: int) -> bool:
+        """False: the QP solvers hold the interpreter (worker processes)."""
+        return False
+
+    def seconds_per_pose(self, n: int, m: int, compiled: bool = True) -> float:
+        """``SECONDS_PER_QP`` per canonical sign vector."""
+        return SECONDS_PER_QP * 2.0 ** (n - 1)
+
+    def solves_per_pose(self, n: int) -> int:
+        """One QP per canonical sign vector: 2**(n − 1)."""
+        return 2 ** (n - 1)
+
+    def test_bits(
+        self, jacobians: FloatArray, bounds: DriveBounds, compiled: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`test`, bit-packed (see :meth:`FeasibilityEngine.test_bits`)."""
+        return pack_result(self.test(jacobians, bounds))
 
     def test(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:
         """Decide every sign vector at every pose; see :class:`FeasibilityResult`.
@@ -343,10 +381,8 @@ class QPEngine:
         if self.solver == "piqp":
             return self._test_piqp(jacobians, bounds)
         attempts = [
-            lambda A, lo, hi: solve_qp_feasibility(A, lo, hi, self.solver, self.settings),
-            lambda A, lo, hi: solve_qp_feasibility(
-                A, lo, hi, self.fallback, self.fallback_settings
-            ),
+            lambda A, lo, hi: solve_qp_feasibility(A, lo, hi, self.solver, self.solver_settings),
+            *self._retry_chain(),
         ]
         outcome, n_solves, n_retries, unconfirmed = decide_each_sign(jacobians, bounds, attempts)
         return self._result(outcome, n_solves, n_retries, unconfirmed)
@@ -358,7 +394,7 @@ class QPEngine:
 
         tests = ScaledTests.build(jacobians, bounds)
         P, S = tests.shape
-        first = dict(self.settings)
+        first = dict(self.solver_settings)
         full_budget = first.get("max_iter", piqp.DenseSolver().settings.max_iter)
         first["max_iter"] = min(int(full_budget), PIQP_FIRST_PASS_MAX_ITER)
         outcome = np.empty((P, S), dtype=np.int8)
@@ -382,12 +418,29 @@ class QPEngine:
         n_first = outcome.size
         retries = []
         if first["max_iter"] < full_budget:  # piqp again, full budget, a fresh workspace per test
-            retries.append(lambda A, lo, hi: solve_qp_feasibility(A, lo, hi, "piqp", self.settings))
-        retries.append(
-            lambda A, lo, hi: solve_qp_feasibility(A, lo, hi, self.fallback, self.fallback_settings)
-        )
+            retries.append(
+                lambda A, lo, hi: solve_qp_feasibility(A, lo, hi, "piqp", self.solver_settings)
+            )
+        retries += self._retry_chain()
         n_retries, unconfirmed = retry_each_undecided(tests, outcome, retries)
         return self._result(outcome, n_first + n_retries, n_retries, n_unconfirmed + unconfirmed)
+
+    def _retry_chain(self) -> list[Attempt]:
+        """The attempts after the first solver. By default: piqp with its default settings (unless
+        it is the first solver, which then has its own full-budget retry, or the fallback), the
+        fallback solver, and last the lp engine's HiGHS test (:func:`rpmap.feasibility.lp.
+        decide_by_lp`), so that a test no QP solver decides is still decided (and verified like
+        every answer). With a ``fallback`` named to the constructor: that solver only."""
+
+        def fallback(A: FloatArray, lo: FloatArray, hi: FloatArray) -> tuple[int, bool]:
+            return solve_qp_feasibility(A, lo, hi, self.fallback, self.fallback_settings)
+
+        if not self._chain:
+            return [fallback]
+        chain: list[Attempt] = []
+        if "piqp" not in (self.solver, self.fallback):
+            chain.append(lambda A, lo, hi: solve_qp_feasibility(A, lo, hi, "piqp"))
+        return [*chain, fallback, decide_by_lp]
 
     def _result(
         self, outcome: np.ndarray, n_solves: int, n_retries: int, unconfirmed: int

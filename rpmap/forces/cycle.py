@@ -56,6 +56,7 @@ columns ``dx`` (m/s) / ``dpsi_deg`` (deg/s) — all or none; accelerations ``ddx
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -65,9 +66,15 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from rpmap._typing import FloatArray
 from rpmap.errors import RobotFileError
-
-FloatArray = npt.NDArray[np.float64]
+from rpmap.inputfile import (
+    MAX_CSV_BYTES,
+    describe_value,
+    exponent_number,
+    read_text_file,
+    read_yaml_file,
+)
 
 #: Coordinates that are angles when the caller does not say (contract names).
 ANGULAR_NAMES = frozenset({"psi", "roll", "pitch", "yaw"})
@@ -79,8 +86,8 @@ VELOCITY_TOL = 1e-9
 TIME_TOL = 1e-9
 #: An end speed ``|v0 + a·T| ≤ SPEED_ZERO_TOL · max(|v0|, 1 m/s)`` is a stop (exactly 0 m/s).
 SPEED_ZERO_TOL = 1e-12
-#: Largest number of samples a cycle may produce.
-MAX_SAMPLES = 10_000_000
+#: Largest number of samples a cycle may produce (time steps, circle points, CSV rows).
+MAX_SAMPLES = 1_000_000
 
 PROFILES = ("constant", "accelerate", "decelerate")
 
@@ -175,6 +182,7 @@ class Segment:
             return X, Xd, Xdd
         s, sd, sdd = self.profile(tau)
         if self.kind == "line":
+            assert self.delta is not None  # every line has its delta
             u = self.delta / self.length
             X += s[:, None] * u[None, :]
             Xd += sd[:, None] * u[None, :]
@@ -182,6 +190,7 @@ class Segment:
             return X, Xd, Xdd
         # arc: θ = θ0 + dir σ/R
         R = self.radius
+        assert self.center is not None  # every arc has its centre
         th = self.theta0 + self.direction * s / R
         thd = self.direction * sd / R
         thdd = self.direction * sdd / R
@@ -206,6 +215,7 @@ class Segment:
             radial = np.stack([np.cos(th), np.sin(th)], axis=1)
             tangent = self.direction * np.stack([-np.sin(th), np.cos(th)], axis=1)
             return tangent, -radial
+        assert self.delta is not None  # dwells and lines have delta (arcs returned above)
         d = np.array([self.delta[self.ix], self.delta[self.iy]])
         tangent = np.broadcast_to(d / np.linalg.norm(d), (P, 2)).copy()
         normal = np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
@@ -278,11 +288,12 @@ MAX_MAGNITUDE = 1e12
 
 
 def _number(ctx: _Ctx, value: Any, key: str) -> float:
+    value = exponent_number(value)  # 1e-2: a string to YAML 1.1, a number to users
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ctx.fail(key, f"must be a number, got {value!r}")
+        raise ctx.fail(key, f"must be a number, got {describe_value(value)}")
     v = float(value)
     if not math.isfinite(v):
-        raise ctx.fail(key, f"must be finite, got {value!r}")
+        raise ctx.fail(key, f"must be finite, got {describe_value(value)}")
     if abs(v) > MAX_MAGNITUDE:
         raise ctx.fail(key, f"must be within ±{MAX_MAGNITUDE:g} (SI units), got {v:g}")
     return v
@@ -341,7 +352,7 @@ def _load(ctx: _Ctx, value: Any, key: str) -> Load:
         if not isinstance(c, Sequence) or isinstance(c, str) or len(c) != ctx.m:
             raise ctx.fail(
                 f"{key}.constant",
-                f"must be a list of {ctx.m} values ({', '.join(ctx.coordinates)}), got {c!r}",
+                f"must be a list of {ctx.m} values ({', '.join(ctx.coordinates)}), got {describe_value(c)}",
             )
         constant = np.array([_number(ctx, v, f"{key}.constant[{i}]") for i, v in enumerate(c)])
     normal = _number(ctx, spec["normal"], f"{key}.normal") if "normal" in spec else 0.0
@@ -366,7 +377,9 @@ def _speed_profile(
     """(duration, v0, accel) of a line or arc from its profile keys."""
     profile = spec.get("profile", "constant")
     if profile not in PROFILES:
-        raise ctx.fail(f"{key}.profile", f"must be one of {', '.join(PROFILES)}, got {profile!r}")
+        raise ctx.fail(
+            f"{key}.profile", f"must be one of {', '.join(PROFILES)}, got {describe_value(profile)}"
+        )
     duration = _positive(ctx, spec, "duration", key)
     if profile == "constant":
         for bad in ("v0", "v1"):
@@ -407,6 +420,7 @@ def _speed_profile(
         else:
             raise ctx.fail(key, "profile accelerate needs v1 or duration")
     if v1 is None:
+        assert duration is not None  # v1 or duration given (checked above)
         v1 = 2 * length / duration - v0
     if profile == "accelerate" and not v1 > v0:
         raise ctx.fail(
@@ -455,6 +469,7 @@ def _segment(
         if "duration" not in spec:
             raise ctx.fail(f"{key}.duration", "required (s)")
         duration = _positive(ctx, spec, "duration", key)
+        assert duration is not None  # given (checked above)
         if load.normal or load.tangential:
             raise ctx.fail(f"{key}.load", "a dwell has no path: only a constant load is defined")
         return Segment("dwell", pose.copy(), duration, 0.0, 0.0, 0.0, load, delta=np.zeros(m))
@@ -616,7 +631,7 @@ def _parse_circle(ctx: _Ctx, top: Mapping[str, Any], load: Load) -> CycleDescrip
     radius = _positive(ctx, spec, "radius", key)
     points = spec["points"]
     if isinstance(points, bool) or not isinstance(points, int) or points < 1:
-        raise ctx.fail(f"{key}.points", f"must be an integer ≥ 1, got {points!r}")
+        raise ctx.fail(f"{key}.points", f"must be an integer ≥ 1, got {describe_value(points)}")
     if points > MAX_SAMPLES:
         raise ctx.fail(f"{key}.points", f"must be at most {MAX_SAMPLES}, got {points}")
     phase = math.radians(_number(ctx, spec.get("start_angle_deg", 0), f"{key}.start_angle_deg"))
@@ -640,6 +655,7 @@ def sample_cycle(description: CycleDescription) -> CycleSamples:
     """Sample a cycle at ``time_step`` (t = 0, dt, 2dt, …, and the end time), exact derivatives."""
     m = len(description.coordinates)
     if description.circle_points is not None:
+        assert description.circle_load is not None  # a circle has both
         P = description.circle_points.shape[0]
         return CycleSamples(
             t=np.arange(P, dtype=float),
@@ -652,9 +668,10 @@ def sample_cycle(description: CycleDescription) -> CycleSamples:
             quasi_static=True,
         )
     dt = description.time_step
+    assert dt is not None  # timed cycles have a step (circles returned above)
     total = description.duration
     n_steps = int(math.floor(total / dt + TIME_TOL))
-    t = np.arange(n_steps + 1) * dt
+    t: FloatArray = np.arange(n_steps + 1, dtype=np.float64) * dt
     if total - t[-1] > TIME_TOL * dt:
         t = np.append(t, total)
     else:
@@ -688,19 +705,13 @@ def sample_cycle(description: CycleDescription) -> CycleSamples:
 def read_cycle(
     path: str | Path, coordinates: Sequence[str], angular: Sequence[bool] | None = None
 ) -> CycleDescription:
-    """Read and validate a YAML cycle file (see the module docstring)."""
-    import yaml
+    """Read and validate a YAML cycle file (see the module docstring).
 
-    p = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as e:
-        raise RobotFileError(p, "", f"cannot read: {e.strerror}") from e
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise RobotFileError(p, "", f"not valid YAML: {str(e).splitlines()[0]}") from e
-    return parse_cycle(data, coordinates, angular, path=p)
+    The file is read by :func:`rpmap.inputfile.read_yaml_file`: special files, more than
+    1 MiB, non-UTF-8 bytes, alias bombs, deep nesting and duplicate keys are refused.
+    """
+    data, _ = read_yaml_file(path)
+    return parse_cycle(data, coordinates, angular, path=str(path))
 
 
 def read_cycle_csv(
@@ -717,12 +728,13 @@ def read_cycle_csv(
         "load": ["Fe_" + c for c in coordinates],
     }
     valid = ["t", *names, *groups["vel"], *groups["acc"], *groups["load"]]
-    try:
-        with open(path, newline="", encoding="utf-8") as fh:
-            rows = list(csv.reader(fh))
-    except OSError as e:
-        raise RobotFileError(p, "", f"cannot read: {e.strerror}") from e
-    rows = [r for r in rows if r and any(c.strip() for c in r)]
+    text = read_text_file(path, MAX_CSV_BYTES)
+    rows = []
+    for row in csv.reader(io.StringIO(text, newline="")):
+        if row and any(c.strip() for c in row):
+            rows.append(row)
+            if len(rows) > MAX_SAMPLES + 1:
+                raise RobotFileError(p, "", f"more than {MAX_SAMPLES} samples")
     if not rows:
         raise RobotFileError(p, "", "empty CSV file")
     header = [h.strip() for h in rows[0]]
@@ -750,7 +762,7 @@ def read_cycle_csv(
                 data[r, c] = float(cell)
             except ValueError as e:
                 raise RobotFileError(
-                    p, f"row {r + 2}, column {header[c]}", f"not a number: {cell!r}"
+                    p, f"row {r + 2}, column {header[c]}", f"not a number: {describe_value(cell)}"
                 ) from e
     if data.shape[0] == 0:
         raise RobotFileError(p, "", "no data rows")

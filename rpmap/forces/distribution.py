@@ -38,9 +38,9 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import linprog
 
+from rpmap._typing import FloatArray
 from rpmap.errors import PoseError, SolverError
-
-FloatArray = npt.NDArray[np.float64]
+from rpmap.forces.vertex import solve_qp_enumeration
 
 STATUS_SOLVED = 0
 STATUS_INFEASIBLE = 1
@@ -193,7 +193,9 @@ def lp_feasible(A: FloatArray, F: FloatArray, lo: FloatArray, hi: FloatArray) ->
         np.zeros(n),
         A_eq=A,
         b_eq=F,
-        bounds=list(zip(lo, np.where(np.isfinite(hi), hi, None), strict=True)),
+        bounds=[
+            (float(a), float(b) if np.isfinite(b) else None) for a, b in zip(lo, hi, strict=True)
+        ],
         method="highs",
     )
     if res.status == 0:
@@ -303,7 +305,9 @@ def distribute_forces(
     -------
     DistributionResult
     """
-    return distribute_forces_many(jacobians, F_X, [sign], T_min, T_max, solver, fast)[0]
+    return distribute_forces_many(
+        jacobians, F_X, np.asarray(sign)[None], T_min, T_max, solver, fast
+    )[0]
 
 
 def distribute_forces_many(
@@ -329,8 +333,6 @@ def distribute_forces_many(
     solvers = _installed_solvers(solver)
     K = len(S)
     if fast and K:
-        from rpmap.forces.vertex import solve_qp_enumeration
-
         T_fast, done_all = solve_qp_enumeration(J, F, np.array(S), lo, hi, BOUND_TOL)
     else:
         T_fast, done_all = np.full((K, P, n), np.nan), np.zeros((K, P), dtype=bool)

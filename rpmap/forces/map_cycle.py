@@ -13,22 +13,26 @@ cycle to a map:
   modulo 360°).
 - :func:`choose_area` — the sign vector and area containing the most cycle points (or the area of
   a given sign vector containing the most), and per point whether its nearest grid pose lies in it.
+- :func:`place_cycle` — all of it for one cycle: the sign vector to use, the per-point arrays and
+  attributes stored in the trajectory file, and the report lines.
 
-Nothing here reads files: the caller passes a :class:`rpmap.storage.MapFile`.
+Nothing here reads files: the caller passes a :class:`rpmap.io.areas.MapFile`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
-from rpmap.errors import ResultFileError
-
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
+from rpmap._typing import FloatArray, IntArray
+from rpmap.errors import ResultFileError, RpmapError
+from rpmap.kinematics import evaluate_kinematics
+from rpmap.robot import load_robot_text
+from rpmap.signs import sign_string
 
 #: J⁺ of the map's robot and the cycle's robot must agree to this relative tolerance
 #: (``|ΔJ| ≤ SAME_ROBOT_RTOL · (1 + |J|)``) when the two robot files differ in text.
@@ -37,6 +41,8 @@ SAME_ROBOT_RTOL = 1e-9
 SINGLE_VALUE_TOL = 1e-9
 #: Degrees in a full turn (wrapping axes of map files are in degrees).
 FULL_TURN_DEG = 360.0
+#: Points outside the area listed one per line in the report; the rest are counted.
+MAX_LISTED_POINTS = 20
 
 
 @dataclass(frozen=True)
@@ -79,13 +85,10 @@ def check_same_robot(robot, robot_text: str, mf, poses: FloatArray) -> None:
     robot_text
         The text of its robot file.
     mf
-        A :class:`rpmap.storage.MapFile`.
+        A :class:`rpmap.io.areas.MapFile`.
     poses
         Shape (P, m): poses (m, rad) where the kinematics are compared when the texts differ.
     """
-    from rpmap.errors import RpmapError
-    from rpmap.kinematics import evaluate_kinematics
-    from rpmap.robot import load_robot_text
 
     where = str(mf.path)
     if mf.n != robot.n or mf.m != robot.m:
@@ -199,7 +202,7 @@ def choose_area(mf, flat_index: npt.ArrayLike, sign: int | None = None) -> AreaC
     Parameters
     ----------
     mf
-        A :class:`rpmap.storage.MapFile`.
+        A :class:`rpmap.io.areas.MapFile`.
     flat_index
         Shape (P,): flat grid index of each cycle point's nearest grid pose.
     sign
@@ -246,3 +249,92 @@ def choose_area(mf, flat_index: npt.ArrayLike, sign: int | None = None) -> AreaC
         good=good_pts[:, k].copy(),
         chosen_by="most cycle points" if sign is None else "given sign",
     )
+
+
+@dataclass(frozen=True)
+class CyclePlacement:
+    """A cycle placed on an areas map (:func:`place_cycle`).
+
+    Attributes
+    ----------
+    sign_index
+        The sign vector to use along the cycle.
+    arrays
+        Per point, stored under /areas of the trajectory file: inside, good, on_grid (P,) bool,
+        grid_index (P, m) int64, grid_pose (P, m) file units (m, deg).
+    attrs
+        Root attributes of the trajectory file: areas_path (absolute), areas_sign,
+        areas_area_id, areas_chosen_by.
+    lines
+        The report: the area used and every cycle point outside it.
+    """
+
+    sign_index: int
+    arrays: dict[str, np.ndarray]
+    attrs: dict[str, object]
+    lines: list[str]
+
+
+def place_cycle(robot, robot_text: str, cycle, mf, sign: int | None = None) -> CyclePlacement:
+    """Check that the map ``mf`` is of ``robot``, map every point of ``cycle`` to its nearest
+    grid pose and choose the sign vector and area (:func:`choose_area`; with ``sign``, that sign
+    vector's area holding the most points).
+
+    Raises
+    ------
+    ResultFileError
+        The map is of another robot (:func:`check_same_robot`).
+    """
+    check_same_robot(robot, robot_text, mf, cycle.X)
+    X_file = robot.to_file_units(cycle.X)
+    index = nearest_grid_indices(mf.axes, mf.wraps, X_file)
+    flat = np.ravel_multi_index(tuple(index.T), mf.shape)
+    on_grid = on_grid_mask(mf.axes, mf.wraps, X_file, index)
+    choice = choose_area(mf, flat, sign)
+    inside = choice.inside & on_grid
+    k, n = choice.sign_index, robot.n
+    grid_pose = np.stack([mf.axes[i][1][index[:, i]] for i in range(robot.m)], axis=1)
+    P = cycle.n_points
+    how = "most cycle points" if sign is None else "most cycle points of the --sign areas"
+    area = (
+        f"area {choice.area_id} of {int(mf.n_areas[k])} ({how})"
+        if choice.area_id
+        else "no area of it holds a cycle point"
+    )
+    lines = [
+        f"areas map {mf.path}: sign vector {sign_string(k, n)}, {area}: {int(inside.sum())} "
+        f"of {P} points inside (each point is mapped to its nearest grid pose)"
+    ]
+    outside = np.flatnonzero(~inside)
+    if outside.size:
+        names = ", ".join(robot.file_coordinate_names())
+        lines.append(
+            f"{outside.size} of {P} cycle points outside the area (QP solved there anyway): "
+            f"index, t, pose ({names})"
+        )
+        for p in outside[:MAX_LISTED_POINTS]:
+            pose = ", ".join(f"{v:.6g}" for v in X_file[p])
+            why = (
+                "off the map's grid"
+                if not on_grid[p]
+                else ("good in another area" if choice.good[p] else "not good")
+            )
+            lines.append(f"  {p}  t = {cycle.t[p]:g}  ({pose})  {why}")
+        if outside.size > MAX_LISTED_POINTS:
+            lines.append(f"  ... {outside.size - MAX_LISTED_POINTS} more")
+    else:
+        lines.append("every cycle point is inside the area")
+    arrays = {
+        "inside": inside,
+        "good": choice.good,
+        "on_grid": on_grid,
+        "grid_index": index,
+        "grid_pose": grid_pose,
+    }
+    attrs = {
+        "areas_path": str(Path(mf.path).resolve()),
+        "areas_sign": sign_string(k, n),
+        "areas_area_id": int(choice.area_id),
+        "areas_chosen_by": choice.chosen_by,
+    }
+    return CyclePlacement(sign_index=k, arrays=arrays, attrs=attrs, lines=lines)

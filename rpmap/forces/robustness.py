@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from rpmap._typing import FloatArray
 from rpmap.errors import PoseError
 from rpmap.forces.distribution import (
     DEFAULT_SOLVER,
@@ -39,8 +40,6 @@ from rpmap.forces.distribution import (
     _as_sign,
     distribute_forces,
 )
-
-FloatArray = npt.NDArray[np.float64]
 
 #: Default relative perturbation of F_X (the thesis: up to 50 %).
 DEFAULT_FRACTION = 0.5

@@ -50,6 +50,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import linprog
 
+from rpmap._typing import FloatArray, IntArray
 from rpmap.errors import PoseError
 from rpmap.forces.distribution import (
     DEFAULT_SOLVER,
@@ -61,10 +62,15 @@ from rpmap.forces.distribution import (
     lp_feasible,
     minimum_norm_forces,
 )
-from rpmap.signs import drive_bits, sign_index, sign_matrix, sign_string, sign_vector
-
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
+from rpmap.forces.vertex import certify_feasible
+from rpmap.signs import (
+    admissible_mask,
+    drive_bits,
+    sign_index,
+    sign_matrix,
+    sign_string,
+    sign_vector,
+)
 
 #: An entry of a basic solution with ``|T_j| ≤ ZERO_TOL · max|T|`` counts as zero (both signs kept).
 ZERO_TOL = 1e-9
@@ -104,8 +110,8 @@ def candidate_mask_a(jacobians: npt.ArrayLike, F_X: npt.ArrayLike) -> npt.NDArra
     mask = np.zeros((P, S), dtype=bool)
     any_basis = np.zeros(P, dtype=bool)
     weights = drive_bits(n)
-    for C in itertools.combinations(range(n), m):
-        C = np.array(C)
+    for combination in itertools.combinations(range(n), m):
+        C = np.array(combination)
         Z = np.setdiff1d(np.arange(n), C)
         A = np.transpose(J[:, C, :], (0, 2, 1))  # (P, m, m): J⁺_Cᵀ
         with np.errstate(all="ignore"):
@@ -121,11 +127,13 @@ def candidate_mask_a(jacobians: npt.ArrayLike, F_X: npt.ArrayLike) -> npt.NDArra
         base = np.sum(np.where((T_C < 0) & ~zero, weights[C][None, :], 0), axis=1)  # (K,)
         clean = ~np.any(zero, axis=1)
         # Fillings of the zeroed drives Z, vectorised over points with no extra zero.
-        fills = [
-            sum(int(w) for w, b in zip(weights[Z], bits, strict=True) if b)
-            for bits in itertools.product((0, 1), repeat=len(Z))
-        ]
-        fills = np.array(fills, dtype=np.int64)
+        fills = np.array(
+            [
+                sum(int(w) for w, b in zip(weights[Z], bits, strict=True) if b)
+                for bits in itertools.product((0, 1), repeat=len(Z))
+            ],
+            dtype=np.int64,
+        )
         ci = idx[clean]
         mask[ci[:, None], base[clean][:, None] + fills[None, :]] = True
         # Points where some entry of T_C is zero as well: fill those bits too.
@@ -368,7 +376,6 @@ def _filter_candidates(
     :func:`rpmap.forces.vertex.certify_feasible` certifies (vectorised) the (candidate, point)
     pairs it can, and the LP decides the others — the verdicts are the LP's.
     """
-    from rpmap.forces.vertex import certify_feasible
 
     P, n, _ = J.shape
     alive = {int(k): True for k in candidates}
@@ -430,7 +437,6 @@ def feasibility_mask(
         keep = np.zeros(2**n, dtype=bool)
         keep[np.asarray(candidates, dtype=np.int64)] = True
         cand &= keep[None, :]
-    from rpmap.forces.vertex import certify_feasible
 
     feasible = np.zeros_like(cand)
     undecided = np.zeros_like(cand)
@@ -465,6 +471,7 @@ def find_sign_vectors(
     n_most_frequent: int = 3,
     n_failures: int = 3,
     solver: str = DEFAULT_SOLVER,
+    fixed_signs: npt.ArrayLike | None = None,
 ) -> SignSearchResult:
     """All sign vectors serving the whole cycle, and the best one by an objective (alg. 4.2.2.2).
 
@@ -489,6 +496,9 @@ def find_sign_vectors(
         How many best-but-failing candidates to analyse when nothing is feasible.
     solver
         QP solver for the distribution of the feasible candidates.
+    fixed_signs
+        Shape (n,): drives whose force sign is fixed (+1, −1; 0 free, a cable's +1); only the
+        sign vectors that agree with it are candidates. None: all drives free.
     """
     J, F = _as_inputs(jacobians, F_X)
     P, n, _ = J.shape
@@ -506,6 +516,8 @@ def find_sign_vectors(
         candidates = candidate_set_b(J, F, n_most_frequent=n_most_frequent)
     else:
         raise PoseError(f"method must be 'exact', 'A' or 'B', got {method!r}")
+    if fixed_signs is not None:
+        candidates = candidates[admissible_mask(fixed_signs)[candidates]]
     feasible, undecided, _ = _filter_candidates(J, F, candidates, lo, hi)
     values = np.full(feasible.shape, np.inf)
     results: list[DistributionResult] = distribute_forces_many(
@@ -520,7 +532,11 @@ def find_sign_vectors(
         chosen, distribution = int(feasible[i]), results[i]
     failures: tuple[SignFailure, ...] = ()
     if feasible.size == 0:
-        failures = analyse_failures(J, F, lo, hi, n_failures=n_failures)
+        mask = None
+        if fixed_signs is not None:
+            mask, _ = feasibility_mask(J, F, lo, hi)
+            mask &= admissible_mask(fixed_signs)
+        failures = analyse_failures(J, F, lo, hi, n_failures=n_failures, feasible_mask=mask)
     return SignSearchResult(
         n=n,
         method=method,

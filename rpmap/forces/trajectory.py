@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from rpmap._typing import FloatArray
 from rpmap.errors import PoseError
 from rpmap.forces.cycle import CycleSamples
 from rpmap.forces.distribution import (
@@ -29,9 +30,9 @@ from rpmap.forces.search import (
     find_sign_vectors,
     plan_sign_switches,
 )
-from rpmap.signs import sign_vector
-
-FloatArray = npt.NDArray[np.float64]
+from rpmap.kinematics import evaluate_kinematics
+from rpmap.kinematics.dynamics import reduced_dynamic_force
+from rpmap.signs import admissible_mask, fixed_signs_text, sign_string, sign_vector
 
 
 @dataclass(frozen=True)
@@ -90,6 +91,120 @@ class TrajectoryResult:
         """One sign vector serves the whole cycle."""
         return len(self.intervals) == 1 and self.intervals[0].sign_index >= 0
 
+    def file_arrays(self, robot) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+        """The per-point arrays in file units, and the unit of each.
+
+        Returns
+        -------
+        arrays
+            t (P,) (s; the point index for a quasi-static cycle), X (P, m) m/deg, Xd (P, m)
+            m/s, deg/s, Xdd (P, m) m/s², deg/s², F_e, F_D, F_X (P, m) N / N m, T_a (P, n), status,
+            sign_index, rho (P,) (units of F_X), conditioning (P,).
+        units
+            Name → unit (one per column, comma-separated), also of ``perturbation/<name>`` and
+            ``areas/<name>``.
+        """
+        ang = list(robot.angular)
+        Xd, Xdd = self.cycle.Xd.copy(), self.cycle.Xdd.copy()
+        Xd[:, ang] = np.degrees(Xd[:, ang])
+        Xdd[:, ang] = np.degrees(Xdd[:, ang])
+        arrays = {
+            "t": self.cycle.t,
+            "X": robot.to_file_units(self.cycle.X),
+            "Xd": Xd,
+            "Xdd": Xdd,
+            "F_e": self.cycle.F_e,
+            "F_D": self.F_D,
+            "F_X": self.F_X,
+            "T_a": self.T_a,
+            "status": self.status,
+            "sign_index": self.sign_index,
+            "rho": self.rho,
+            "conditioning": self.conditioning,
+        }
+        file_units = tuple("deg" if a else "m" for a in robot.angular)
+        load, force = _per_column(robot.load_units), _per_column(robot.force_units)
+        units = {
+            "t": "1" if self.cycle.quasi_static else "s",
+            "X": _per_column(file_units),
+            "Xd": _per_column(file_units, "/s"),
+            "Xdd": _per_column(file_units, "/s^2"),
+            "F_e": load,
+            "F_D": load,
+            "F_X": load,
+            "T_a": force,
+            "status": "1",
+            "sign_index": "1",
+            "rho": load,
+            "conditioning": "1",
+            "perturbation/F_X": load,
+            "perturbation/T_a": force,
+            "perturbation/held": "1",
+            "areas/grid_pose": _per_column(file_units),
+            "areas/grid_index": "1",
+            "areas/inside": "1",
+            "areas/good": "1",
+            "areas/on_grid": "1",
+        }
+        return arrays, units
+
+    def summary_lines(
+        self,
+        robot,
+        objective: str,
+        perturb: float = 0.0,
+        samples: int = 0,
+        from_map: bool = False,
+    ) -> list[str]:
+        """What ``rpmap trajectory`` prints: the sign vectors serving the cycle and their
+        ``objective``, the chosen one (``from_map``: from an areas map) or where the candidates
+        fail and the fewest switches, peak |T_a|, the smallest robustness radius, the points
+        not solved and the perturbation test (±``perturb`` × ``samples``)."""
+        n, s = robot.n, self.search
+        lines = [
+            f"sign vectors serving the whole cycle ({s.method}, {len(s.candidates)} candidates): "
+            + (" ".join(s.sign_strings()) if s.feasible.size else "none")
+        ]
+        if s.undecided.size:
+            lines.append("undecided: " + " ".join(sign_string(int(k), n) for k in s.undecided))
+        for k, v in zip(s.feasible, s.objective_values, strict=True):
+            lines.append(f"  {sign_string(int(k), n)}  {objective} = {v:.4g}")
+        if self.single_sign:
+            k = self.intervals[0].sign_index
+            lines.append(f"chosen: {sign_string(k, n)}" + (" (from the areas map)" * from_map))
+        else:
+            for failure in s.failures:
+                lines.append(
+                    f"  {sign_string(failure.sign_index, n)} fails at "
+                    f"{failure.failing_points.size} of {self.cycle.n_points} points (first "
+                    f"{failure.failing_points[:5].tolist()}), largest bound violation "
+                    f"{float(np.nanmax(failure.violation)):.4g}"
+                )
+            lines.append(f"fewest sign switches: {len(self.intervals) - 1}")
+            for iv in self.intervals:
+                label = sign_string(iv.sign_index, n) if iv.sign_index >= 0 else "(none works)"
+                lines.append(f"  points {iv.start}..{iv.stop - 1}: {label}")
+        solved = self.status == 0
+        if np.any(solved):
+            peak = np.nanmax(np.abs(self.T_a), axis=0)
+            lines.append(
+                "peak |T_a| per drive: "
+                + ", ".join(f"{v:.4g} {u}" for v, u in zip(peak, robot.force_units, strict=True))
+            )
+            lines.append(f"smallest robustness radius of F_X: {float(np.nanmin(self.rho)):.4g}")
+        if (~solved).any():
+            lines.append(f"not solved at {int((~solved).sum())} points")
+        if self.perturbation is not None:
+            lines.append(
+                f"perturbation ±{perturb:.0%} x {samples}: signs held at "
+                f"{self.perturbation.fraction_held:.1%} of the points"
+            )
+        return lines
+
+
+def _per_column(units: tuple[str, ...], suffix: str = "") -> str:
+    return ", ".join(u + suffix for u in units)
+
 
 def compute_trajectory(
     robot,
@@ -127,8 +242,6 @@ def compute_trajectory(
     perturb_fraction, perturb_samples, seed
         Random perturbation test (thesis Fig. 5.8); skipped when ``perturb_samples`` is 0.
     """
-    from rpmap.kinematics import evaluate_kinematics
-    from rpmap.kinematics.dynamics import reduced_dynamic_force
 
     if tuple(cycle.coordinates) != tuple(robot.coordinates):
         raise PoseError(
@@ -157,16 +270,27 @@ def compute_trajectory(
         F_D = np.zeros_like(cycle.X)
     F_X = cycle.F_e + F_D
     J = kin.jacobian
-    search = find_sign_vectors(J, F_X, lo, hi, method=method, objective=objective, solver=solver)
+    fixed = getattr(robot, "fixed_signs", None)  # fixed-sign drives: admissible s only
+    fixed = fixed if fixed is not None and np.any(fixed) else None
+    search = find_sign_vectors(
+        J, F_X, lo, hi, method=method, objective=objective, solver=solver, fixed_signs=fixed
+    )
     P, n = J.shape[0], J.shape[1]
     if sign is not None:
         if not 0 <= sign < 2**n:
             raise PoseError(f"sign index must be in [0, {2**n}), got {sign}")
+        if fixed is not None and not admissible_mask(fixed)[sign]:
+            raise PoseError(
+                f"sign vector {sign_string(sign, n)} disagrees with the fixed drive signs "
+                f"{fixed_signs_text(fixed)} ('*' free)"
+            )
         intervals: tuple[SignInterval, ...] = (SignInterval(0, P, int(sign)),)
     elif search.chosen is not None:
         intervals = (SignInterval(0, P, search.chosen),)
     else:
         mask, _ = feasibility_mask(J, F_X, lo, hi)
+        if fixed is not None:
+            mask &= admissible_mask(fixed)
         intervals = plan_sign_switches(mask, F_X)
     T = np.full((P, n), np.nan)
     status = np.full(P, STATUS_UNDECIDED, dtype=np.int8)

@@ -32,8 +32,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
+from rpmap._typing import BoolArray, FloatArray
 
 #: Largest number of candidate active sets (vertices or QP active sets) enumerated per point; the
 #: fast paths are skipped beyond it (e.g. n = 16, m = 6 has C(16, 10)·2¹⁰ ≈ 8·10⁶ vertices).

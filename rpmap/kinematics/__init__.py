@@ -17,12 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rpmap._typing import BoolArray, FloatArray
 from rpmap.errors import PoseError
 from rpmap.robot.legs import LEG_SINGULARITY_TOLERANCE
 from rpmap.robot.model import Robot
 from rpmap.robot.platform import anchor_points
-
-FloatArray = np.ndarray
 
 
 @dataclass(frozen=True)
@@ -40,13 +39,21 @@ class KinematicsResult:
     points : (P, n, dim) — the legs' platform points in the base frame, m.
     """
 
-    reachable: np.ndarray
-    leg_reachable: np.ndarray
+    reachable: BoolArray
+    leg_reachable: BoolArray
     phi: FloatArray
     jacobian: FloatArray
     hessian: FloatArray | None
     conditioning: FloatArray
     points: FloatArray
+
+    @property
+    def hessians(self) -> FloatArray:
+        """``hessian``, which must have been evaluated (``evaluate_kinematics(..., hessians=True)``,
+        the default); ValueError otherwise."""
+        if self.hessian is None:
+            raise ValueError("the Hessians were not evaluated (hessians=False)")
+        return self.hessian
 
     def first_failing_leg(self) -> np.ndarray:
         """(P,) index of the first leg that does not close, −1 where the pose is reachable."""
@@ -131,7 +138,7 @@ def _evaluate(robot: Robot, poses: FloatArray, hessians: bool) -> KinematicsResu
         leg_ok[:, k] = ok
         phi[:, k] = phi_k
         jacobian[:, k] = J_k
-        if not hessians:
+        if hessian is None or p_AA is None:  # not asked for
             continue
         cross = c.F_phip[:, :, None] * phi_p[:, None, :]
         phi_pp = (
@@ -150,11 +157,11 @@ def _evaluate(robot: Robot, poses: FloatArray, hessians: bool) -> KinematicsResu
                 phi_p[:, None, :], p_AA[:, k].reshape(P, -1, a * a)
             ).reshape(P, a, a)
         hessian[:, k] = H_k
-    reachable = leg_ok.all(axis=1)
+    reachable: BoolArray = np.all(leg_ok, axis=1)
     # NaN out what does not exist, once, rather than per leg with masks
     phi[~leg_ok] = np.nan
     jacobian[~leg_ok] = np.nan
-    if hessians:
+    if hessian is not None:
         hessian[~leg_ok] = np.nan
     conditioning = np.zeros(P)
     if reachable.any():

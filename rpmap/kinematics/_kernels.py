@@ -1,5 +1,10 @@
 """numba kernels of :mod:`rpmap.kinematics.compiled` (imported on first use: compiling or loading
-the cache costs ~0.1-0.3 s, which commands that draw no map should not pay)."""
+the cache costs ~0.1-0.3 s, which commands that draw no map should not pay).
+
+The per-leg arithmetic is each leg kind's kernel function, in the kind's file; here only the
+dispatch on the kinds' ``kernel_code``. numba's cache does not see changes to those files: after
+editing a kind's kernel function, delete ``rpmap/kinematics/__pycache__/*.nbi`` (CONTRIBUTING.md).
+"""
 
 from __future__ import annotations
 
@@ -7,6 +12,21 @@ import math
 
 import numpy as np
 from numba import njit
+
+from rpmap.robot.legs.cable import CableLeg
+from rpmap.robot.legs.rotary import RotaryLeg, rotary_kernel
+from rpmap.robot.legs.rotary_spatial import SpatialRotaryLeg, rotary3d_kernel
+from rpmap.robot.legs.slider import SliderLeg, slider_kernel
+from rpmap.robot.legs.telescopic import TelescopicLeg, telescopic_kernel
+
+# the dispatch's codes (numba freezes globals into the compiled code); robots with other legs go
+# to the numpy kinematics (rpmap.kinematics.compiled)
+ROTARY = RotaryLeg.kernel_code
+SLIDER = SliderLeg.kernel_code
+TELESCOPIC = TelescopicLeg.kernel_code
+ROTARY3D = SpatialRotaryLeg.kernel_code
+CABLE = CableLeg.kernel_code
+KERNEL_CODES = frozenset({ROTARY, SLIDER, TELESCOPIC, ROTARY3D, CABLE})
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -166,7 +186,7 @@ def _symmetric_extremes(A, m, work):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def kinematics_kernel(
-    poses, platform, dim, kinds, base, anchor, direction, params, sing_tol2, svd_below,
+    poses, platform, dim, kinds, base, anchor, params, scale, sing_tol2, svd_below,
     reachable, jac, cond,
 ):
     P, m = poses.shape
@@ -232,56 +252,18 @@ def kinematics_kernel(
             for i in range(dim):
                 d[i] = p[i] - base[k, i]
             kind = kinds[k]
-            ok = True
-            F_phi = 1.0
-            if kind == 0:  # rotary: F = |p - B - l1 e(φ)|² - l2²
-                l1 = params[k, 0]
-                l2 = params[k, 1]
-                rho = math.hypot(d[0], d[1])
-                ok = rho > 0.0
-                cc = 0.0
-                if ok:
-                    cc = (rho**2 + l1**2 - l2**2) / (2 * l1 * rho)
-                    ok = abs(cc) <= 1.0
-                if ok:
-                    phi = math.atan2(d[1], d[0]) + params[k, 2] * math.acos(cc)
-                    phi = math.atan2(math.sin(phi), math.cos(phi))
-                    e0, e1 = math.cos(phi), math.sin(phi)
-                    u0 = d[0] - l1 * e0
-                    u1 = d[1] - l1 * e1
-                    F_phi = -2 * l1 * (u0 * -e1 + u1 * e0)
-                    Fp[0] = 2 * u0
-                    Fp[1] = 2 * u1
-            elif kind == 1:  # slider: F = |p - B - φ g|² - L²
-                along = 0.0
-                dd = 0.0
-                for i in range(dim):
-                    along += d[i] * direction[k, i]
-                    dd += d[i] * d[i]
-                disc = params[k, 1] ** 2 - (dd - along**2)
-                ok = disc >= 0.0
-                if ok:
-                    phi = along + params[k, 2] * math.sqrt(disc)
-                    ok = params[k, 3] <= phi <= params[k, 4]
-                if ok:
-                    ug = 0.0
-                    for i in range(dim):
-                        ui = d[i] - phi * direction[k, i]
-                        ug += ui * direction[k, i]
-                        Fp[i] = 2 * ui
-                    F_phi = -2 * ug
-            else:  # telescopic: F = φ² - |p - B|²
-                dd = 0.0
-                for i in range(dim):
-                    dd += d[i] * d[i]
-                phi = math.sqrt(dd)
-                ok = phi > 0.0 and params[k, 3] <= phi <= params[k, 4]
-                if ok:
-                    F_phi = 2 * phi
-                    for i in range(dim):
-                        Fp[i] = -2 * d[i]
+            if kind == ROTARY:
+                ok, F_phi = rotary_kernel(d, dim, params, k, Fp)
+            elif kind == SLIDER:
+                ok, F_phi = slider_kernel(d, dim, params, k, Fp)
+            elif kind == TELESCOPIC or kind == CABLE:
+                ok, F_phi = telescopic_kernel(d, dim, params, k, Fp)
+            elif kind == ROTARY3D:
+                ok, F_phi = rotary3d_kernel(d, dim, params, k, Fp)
+            else:  # not in KERNEL_CODES: never sent here
+                ok, F_phi = False, 1.0
             if ok:
-                ok = abs(F_phi) > sing_tol2 * params[k, 5]
+                ok = abs(F_phi) > sing_tol2 * scale[k]
             if ok:
                 for i in range(dim):
                     phi_p[i] = -Fp[i] / F_phi

@@ -10,89 +10,33 @@ no finite differences in time are taken. The reduced dynamic force (A.7) is
 
     F_D = −Σ_b [ A_bᵀ m_b a_b + B_bᵀ (I_b ω̇_b + ω_b × I_b ω_b) ]   (= −J_fᵀ M (J̇_f Ẋ + J_f Ẍ)).
 
-Link models: a crank is a rigid link turning with φ about its drive, centre of mass at l1/2; a rod
-(rotary, slider and telescopic legs) is a slender link whose centre of mass is its midpoint and
-whose ``inertia`` is about axes perpendicular to it; a slider translates along its guide. A
-telescopic leg's two tubes are lumped into one such rod (its inertia held constant as it extends).
+The bodies' velocity data are :class:`rpmap.robot.motion.BodyMotion`; each leg kind gives those
+of its links (``Leg.link_motions``, in the kind's file in :mod:`rpmap.robot.legs`) from its drive's
+motion and its platform point's. The shipped kinds: a crank is a rigid link turning with φ about
+its drive, centre of mass at l1/2; a rod (rotary, slider and telescopic legs) is a slender link
+whose centre of mass is its midpoint and whose ``inertia`` is about axes perpendicular to it; a
+slider translates along its guide. A telescopic leg's two tubes are lumped into one such rod (its
+inertia held constant as it extends).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from rpmap._typing import FloatArray
+from rpmap.errors import PoseError
 from rpmap.kinematics import as_poses, evaluate_kinematics
 from rpmap.robot.model import Robot
+from rpmap.robot.motion import BodyMotion, DriveMotion, PointMotion
 from rpmap.robot.platform import anchor_points, platform_rotation
-
-FloatArray = np.ndarray
-
-
-@dataclass(frozen=True)
-class BodyMotion:
-    """Velocity data of one body at P poses (see the module docstring)."""
-
-    mass: float
-    inertia: FloatArray  # (P,) planar, or (P, 3, 3) spatial, base frame, kg m²
-    A: FloatArray  # (P, dim, m)
-    alpha: FloatArray  # (P, dim)
-    B: FloatArray  # (P, r, m), r = 1 (planar) or 3 (spatial)
-    beta: FloatArray  # (P, r)
-
-
-def _cross(w: FloatArray, v: FloatArray) -> FloatArray:
-    """w × v: scalar (P, 1) for 2-D vectors, (P, 3) for 3-D."""
-    if w.shape[-1] == 2:
-        return (w[..., 0] * v[..., 1] - w[..., 1] * v[..., 0])[..., None]
-    return np.cross(w, v)
-
-
-def _cross_matrix(w: FloatArray, A: FloatArray) -> FloatArray:
-    """w × (columns of A): (P, r, m)."""
-    return np.stack([_cross(w, A[:, :, j]) for j in range(A.shape[2])], axis=-1)
-
-
-def _rod(mass: float, inertia: float, start: tuple, end: tuple, Xd: FloatArray) -> BodyMotion:
-    """A slender rod between two moving points, each given as (position, A, alpha)."""
-    (s, A_s, a_s), (e, A_e, a_e) = start, end
-    w = e - s
-    A_w = A_e - A_s
-    alpha_w = a_e - a_s
-    wd = np.einsum("pdm,pm->pd", A_w, Xd)
-    w2 = np.einsum("pd,pd->p", w, w)[:, None]
-    B = _cross_matrix(w, A_w) / w2[:, :, None]
-    beta = (
-        _cross(w, alpha_w) / w2 - 2 * np.einsum("pd,pd->p", w, wd)[:, None] * _cross(w, wd) / w2**2
-    )
-    P, dim = w.shape
-    if dim == 2:
-        I = np.full(P, inertia)
-    else:
-        u = w / np.sqrt(w2)
-        I = inertia * (np.eye(3) - u[:, :, None] * u[:, None, :])
-    return BodyMotion(mass, I, 0.5 * (A_s + A_e), 0.5 * (a_s + a_e), B, beta)
-
-
-def _on_crank(base, r, e, de, J_k, rate, bias_phi) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """(position, A, alpha) of the point at distance r along a crank turning with φ."""
-    return (
-        base + r * e,
-        r * de[:, :, None] * J_k[:, None, :],
-        r * (de * bias_phi[:, None] - e * rate[:, None] ** 2),
-    )
 
 
 def body_motions(robot: Robot, X: FloatArray, Xd: FloatArray) -> list[BodyMotion]:
     """Velocity data of every body with mass or inertia, at P states (X, Ẋ) in m, rad, per s."""
     X = as_poses(robot, X)
     Xd = np.asarray(Xd, dtype=float).reshape(X.shape)
-    P, m = X.shape
-    dim = robot.platform.dim
     kin = evaluate_kinematics(robot, X)
     if not kin.reachable.all():
-        from rpmap.errors import PoseError
-
         bad = int(np.flatnonzero(~kin.reachable)[0])
         raise PoseError(
             f"state {bad} is unreachable (leg {int(kin.first_failing_leg()[bad]) + 1} does not close)"
@@ -100,8 +44,9 @@ def body_motions(robot: Robot, X: FloatArray, Xd: FloatArray) -> list[BodyMotion
     angular = np.flatnonzero(robot.angular)
     Ad = Xd[:, angular]
 
-    def point(anchors: FloatArray):
+    def point(anchors: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         p, p_X, p_AA = anchor_points(robot.platform, X, anchors)
+        assert p_AA is not None  # second derivatives asked for (the default)
         bias = np.einsum("pndij,pi,pj->pnd", p_AA, Ad, Ad)
         return p, p_X, bias
 
@@ -113,62 +58,13 @@ def body_motions(robot: Robot, X: FloatArray, Xd: FloatArray) -> list[BodyMotion
         bodies.append(BodyMotion(body.mass, I, c_X[:, 0], c_bias[:, 0], B, beta))
     p, p_X, p_bias = point(robot.anchors)
     phid = np.einsum("pnm,pm->pn", kin.jacobian, Xd)
-    phidd_bias = np.einsum("pnij,pi,pj->pn", kin.hessian, Xd, Xd)
+    phidd_bias = np.einsum("pnij,pi,pj->pn", kin.hessians, Xd, Xd)
     for k, leg in enumerate(robot.legs):
         if not leg.links:
             continue
-        J_k, phi, rate, bias_phi = kin.jacobian[:, k], kin.phi[:, k], phid[:, k], phidd_bias[:, k]
-        platform_end = (p[:, k], p_X[:, k], p_bias[:, k])
-        if leg.kind == "rotary":
-            e = np.stack([np.cos(phi), np.sin(phi)], -1)
-            de = np.stack([-np.sin(phi), np.cos(phi)], -1)
-
-            if (crank := leg.links.get("crank")) is not None:
-                _, A, alpha = _on_crank(leg.base, 0.5 * leg.l1, e, de, J_k, rate, bias_phi)
-                bodies.append(
-                    BodyMotion(
-                        crank.mass,
-                        np.full(P, crank.inertia),
-                        A,
-                        alpha,
-                        J_k[:, None, :],
-                        bias_phi[:, None],
-                    )
-                )
-            if (rod := leg.links.get("rod")) is not None:
-                bodies.append(
-                    _rod(
-                        rod.mass,
-                        rod.inertia,
-                        _on_crank(leg.base, leg.l1, e, de, J_k, rate, bias_phi),
-                        platform_end,
-                        Xd,
-                    )
-                )
-        elif leg.kind == "slider":
-            g = leg.direction
-            slider_end = (
-                leg.base + phi[:, None] * g,
-                g[None, :, None] * J_k[:, None, :],
-                g[None, :] * bias_phi[:, None],
-            )
-            if (slider := leg.links.get("slider")) is not None:
-                r = 1 if dim == 2 else 3
-                bodies.append(
-                    BodyMotion(
-                        slider.mass,
-                        np.full(P, 0.0) if dim == 2 else np.zeros((P, 3, 3)),
-                        slider_end[1],
-                        slider_end[2],
-                        np.zeros((P, r, m)),
-                        np.zeros((P, r)),
-                    )
-                )
-            if (rod := leg.links.get("rod")) is not None:
-                bodies.append(_rod(rod.mass, rod.inertia, slider_end, platform_end, Xd))
-        elif (rod := leg.links.get("rod")) is not None:
-            fixed = (np.broadcast_to(leg.base, (P, dim)), np.zeros((P, dim, m)), np.zeros((P, dim)))
-            bodies.append(_rod(rod.mass, rod.inertia, fixed, platform_end, Xd))
+        drive = DriveMotion(kin.phi[:, k], kin.jacobian[:, k], phid[:, k], phidd_bias[:, k])
+        platform_point = PointMotion(p[:, k], p_X[:, k], p_bias[:, k])
+        bodies.extend(leg.link_motions(drive, platform_point, Xd))
     return bodies
 
 

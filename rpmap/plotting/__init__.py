@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from rpmap.errors import RpmapError
+from rpmap.outputfile import atomic_output
 
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 
@@ -20,9 +21,14 @@ def new_figure(*args, **kwargs):
 
 
 def save_figure(fig, path: str | Path, dpi: int = 120) -> Path:
-    """Save by extension (.png, .svg, .pdf); any other extension is an error."""
+    """Save by extension (.png, .svg, .pdf); any other extension is an error.
+
+    Written through :func:`rpmap.outputfile.atomic_output`: a figure that cannot be written is
+    one line naming the path and the cause, and a previous file stays intact until the new one
+    is complete."""
     path = Path(path)
     if path.suffix.lower() not in FIGURE_SUFFIXES:
         raise RpmapError(f"{path}: the figure file must end in {', '.join(FIGURE_SUFFIXES)}")
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    with atomic_output(path, "wb") as fh:
+        fig.savefig(fh, format=path.suffix.lower().lstrip("."), dpi=dpi, bbox_inches="tight")
     return path

@@ -25,7 +25,7 @@ import math
 import textwrap
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -41,6 +41,11 @@ from rpmap.plotting.map_slice import (
     select_signs,
     select_slice,
 )
+from rpmap.robot.loader import load_robot_text
+from rpmap.signs import fixed_signs_text, parse_sign
+
+if TYPE_CHECKING:
+    from matplotlib.artist import Artist
 
 #: Colours of areas 1, 2, …  (cycled): tab10 without grey and red (red marks undecided poses).
 AREA_COLOURS = ("C0", "C2", "C1", "C4", "C5", "C6", "C8", "C9")
@@ -187,7 +192,6 @@ def robot_bases(mf) -> tuple[np.ndarray | None, str]:
     bases, note
         ``bases`` shape (n, dim) in m, or None with a ``note`` saying why.
     """
-    from rpmap.robot.loader import load_robot_text
 
     try:
         robot = load_robot_text(mf.robot_yaml, source=f"{mf.path} (robot_yaml)")
@@ -314,11 +318,13 @@ def _draw_panel(ax, data: _PanelData, base_points: np.ndarray | None, equal: boo
     ax.tick_params(labelsize=7)
 
 
-def _legend_handles(drives: bool, singular: bool, undecided: bool, several_areas: bool) -> list:
+def _legend_handles(
+    drives: bool, singular: bool, undecided: bool, several_areas: bool
+) -> list[Artist]:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    handles = [
+    handles: list[Artist] = [
         Patch(fc=AREA_COLOURS[0], label="good" + (" (colour = area)" if several_areas else "")),
         Patch(fc="white", ec="0.5", lw=0.6, label="not good"),
         Patch(fc=UNREACHABLE_COLOUR, label="unreachable"),
@@ -426,7 +432,12 @@ def _area_count(n: int) -> str:
 
 
 def _map_title(mf) -> str:
-    return str(mf.attrs.get("robot_name", mf.path.stem))
+    """The robot's name, and its fixed drive signs when it has any ('*' free)."""
+    title = str(mf.attrs.get("robot_name", mf.path.stem))
+    fixed = mf.attrs.get("fixed_signs")
+    if fixed is not None and np.any(fixed):
+        title += f" (fixed signs {fixed_signs_text(fixed)})"
+    return title
 
 
 # ---------------------------------------------------------------------------------------------
@@ -447,7 +458,7 @@ def plot_areas(
     Parameters
     ----------
     mf
-        A map read by :func:`rpmap.storage.read_map`.
+        A map read by :func:`rpmap.io.areas.read_map`.
     signs
         Sign vectors to draw (``'+-+-'``), or empty for every one with a good pose in the slice,
         best covered first.
@@ -481,8 +492,8 @@ def plot_areas(
     else:
         # only the sign vectors with a good pose in the drawn slice
         in_slice = np.zeros(mf.n_signs, dtype=bool)
-        for k in np.flatnonzero(mf.good_count > 0):
-            in_slice[k] = bool(map_slice.take(mf.good(int(k))).any())
+        for good_sign in np.flatnonzero(mf.good_count > 0):
+            in_slice[good_sign] = bool(map_slice.take(mf.good(int(good_sign))).any())
         chosen = select_signs(mf.sign_strings, mf.n, mf.rank, in_slice, top=top, limit=limit)
         if not chosen:
             where = f" at {map_slice.describe()}" if map_slice.fixed else ""
@@ -554,7 +565,6 @@ def plot_slices(
     AreaFigure
         One panel per value; ``panels[i].map_slice`` holds the value of ``over``.
     """
-    from rpmap.signs import parse_sign
 
     k = parse_sign(sign, mf.n)
     over_axis = resolve_axis_name(mf.axes, over, "--over")
@@ -662,8 +672,8 @@ def plot_volume(
         )
     else:
         in_slice = np.zeros(mf.n_signs, dtype=bool)
-        for k in np.flatnonzero(mf.good_count > 0):
-            in_slice[k] = bool(map_slice.take(mf.good(int(k))).any())
+        for good_sign in np.flatnonzero(mf.good_count > 0):
+            in_slice[good_sign] = bool(map_slice.take(mf.good(int(good_sign))).any())
         chosen = select_signs(mf.sign_strings, mf.n, mf.rank, in_slice, top=top, limit=limit)
         if not chosen:
             raise PoseError(f"{mf.path}: no sign vector has a good pose here; nothing to draw")

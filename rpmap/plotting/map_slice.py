@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rpmap.errors import PoseError
+from rpmap.signs import parse_sign
 
 #: Largest number of panels (sign vectors or slice values) in one small-multiples figure.
 MAX_PANELS = 64
@@ -303,7 +304,6 @@ def select_signs(
     PoseError
         A malformed sign vector, ``--sign`` together with ``--top``, or too many panels.
     """
-    from rpmap.signs import parse_sign
 
     if signs and top is not None:
         raise PoseError("give either --sign or --top, not both")

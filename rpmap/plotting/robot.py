@@ -1,4 +1,5 @@
-"""Drawing a robot's mechanism at a pose: drives (circles), links, platform."""
+"""Drawing a robot's mechanism at a pose: drives (circles), links, platform. What is drawn of a
+leg is its kind's (``Leg.drawing``); this module only draws it."""
 
 from __future__ import annotations
 
@@ -22,15 +23,9 @@ def draw_robot(robot: Robot, pose: np.ndarray, title: str | None = None):
         p = points[k]
         color = f"C{k % 10}"
         if kin.leg_reachable[0, k]:
-            joints = leg.joints(phi[k : k + 1], p[None])
-            chain = np.array([joints[name][0] for name in joints])
-            ax.plot(*chain.T, "-o", color=color, lw=2, ms=3)
-            if leg.kind == "slider":
-                lo, hi = (
-                    s if np.isfinite(s) else fallback
-                    for s, fallback in zip(leg.stroke, (0.0, max(1.0, phi[k])))
-                )
-                guide = np.array([leg.base + lo * leg.direction, leg.base + hi * leg.direction])
+            drawing = leg.drawing(phi[k], p)
+            ax.plot(*drawing.chain.T, "-o", color=color, lw=2, ms=3)
+            for guide in drawing.guides:
                 ax.plot(*guide.T, "-.", color="0.5", lw=1)
         else:
             ax.plot(*np.array([leg.base, p]).T, "--", color="red", lw=1)

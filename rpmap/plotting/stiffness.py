@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from rpmap.errors import ResultFileError
+from rpmap.io.stiffness import StiffnessFile
 from rpmap.plotting import new_figure, save_figure
-from rpmap.storage_stiffness import StiffnessFile
 
 #: Active and passive stiffness differ by orders of magnitude when their ratio exceeds this:
 #: the map then uses logarithmic colour scales.
@@ -35,7 +35,7 @@ def plot_stiffness_map(sf: StiffnessFile, out: str | Path, entry: tuple[int, int
 
     shape = sf.shape
     axes = sf.attrs.get("axes")
-    if shape is None or len(shape) != 2:
+    if shape is None or len(shape) != 2 or axes is None:
         raise ResultFileError(
             f"{sf.path}: a map needs a result over a 2-D grid, this one has shape {shape}"
         )

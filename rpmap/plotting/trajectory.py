@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from rpmap.plotting import new_figure, save_figure
+from rpmap.signs import parse_sign
 
 #: Colours of the map panel: the area used, other good poses of the sign vector, masked poses.
 AREA_COLOUR = "#7fc97f"
@@ -30,13 +31,13 @@ def plot_drive_forces(
     Parameters
     ----------
     tf
-        A :class:`rpmap.storage_trajectory.TrajectoryFile`.
+        A :class:`rpmap.io.trajectory.TrajectoryFile`.
     path
         Figure file (.png, .svg, .pdf).
     perturbed
         Also draw the perturbed solutions (Fig. 5.8) when the file has them.
     area_map
-        The :class:`rpmap.storage.MapFile` the result used (``tf.attrs["areas_path"]``), or None.
+        The :class:`rpmap.io.areas.MapFile` the result used (``tf.attrs["areas_path"]``), or None.
         When the result used a map, a second panel shows the path over the area of the sign
         vector used (first two grid axes; the others at the grid value nearest the cycle's
         median); without ``area_map`` the path is drawn alone and ``map_message`` (e.g. "map
@@ -91,7 +92,6 @@ def _draw_map_panel(ax, tf, mf, message: str) -> None:
     h, v = (0, 1) if X.shape[1] >= 2 else (0, 0)
     title = f"path over the areas of s = {sign}"
     if mf is not None and X.shape[1] >= 2:
-        from rpmap.signs import parse_sign
 
         k = parse_sign(sign, mf.n)
         index = np.asarray(tf.areas["grid_index"], dtype=np.int64)

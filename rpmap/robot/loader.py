@@ -15,13 +15,16 @@ Format (SI units; angles in degrees, in keys ending in ``_deg``)::
       k_phi: 1000                    # N/m or N m/rad, drive stiffness
       gear_ratio: 1                  # motor angle / drive angle
     legs:
-      - kind: rotary                 # rotary | slider | telescopic
+      - kind: rotary                 # rotary | rotary3d | slider | telescopic | cable
+                                     # (rpmap.robot.legs)
         base: [0, 0]                 # m, base frame
         anchor: [0, 0]               # m, platform frame (omit for point platforms)
         l1: 0.6                      # m, crank
         l2: 0.6                      # m, rod
         branch: 1                    # +1 / -1, assembly branch
         links: {crank: {mass: 0.2, inertia: 0.002}, rod: {mass: 0.2, inertia: 0.006}}
+        sign: 1                      # optional: the drive force's fixed sign (+1 / -1);
+                                     # cables are fixed to +1 (pulling)
     workspace:                       # the default grid: [min, max, number of points]
       x: [-0.2, 0.7, 46]
       y: [-0.2, 0.7, 46]
@@ -34,22 +37,16 @@ from pathlib import Path
 
 import numpy as np
 
-from rpmap.robot.legs import LEG_KINDS, LinkBody, RotaryLeg, SliderLeg, TelescopicLeg
-from rpmap.robot.model import GridAxis, PlatformBody, Robot
+from rpmap.robot.legs import COMMON_LEG_KEYS, DRIVE_KEYS, LEG_KINDS, LinkBody
+from rpmap.robot.legs.base import branch_value
+from rpmap.robot.model import MAX_LEGS, GridAxis, PlatformBody, Robot
 from rpmap.robot.platform import PLATFORM_KINDS, PlatformKind
 from rpmap.robot.schema import Node, read_yaml
 
 #: Grids larger than this many poses per axis are almost certainly a typo.
 MAX_AXIS_POINTS = 100_000
 
-DRIVE_KEYS = {"T_min", "T_max", "k_phi", "gear_ratio"}
 DRIVE_DEFAULTS = {"T_min": 1e-6, "T_max": math.inf, "k_phi": 0.0, "gear_ratio": 1.0}
-COMMON_LEG_KEYS = {"kind", "base", "anchor", "links"} | DRIVE_KEYS
-LEG_KEYS = {
-    "rotary": {"l1", "l2", "branch"},
-    "slider": {"direction", "length", "branch", "stroke"},
-    "telescopic": {"stroke"},
-}
 
 
 def load_robot(path: str | Path) -> Robot:
@@ -77,7 +74,7 @@ def parse_robot(data: object, text: str, source: str) -> Robot:
     defaults = dict(DRIVE_DEFAULTS)
     if "drives" in top:
         defaults.update(_drive_values(top["drives"].mapping(DRIVE_KEYS), DRIVE_DEFAULTS))
-    legs = tuple(_leg(node, kind, defaults) for node in top["legs"].items())
+    legs = tuple(_leg(node, kind, defaults) for node in top["legs"].items(maximum=MAX_LEGS))
     if len(legs) <= kind.m:
         raise top["legs"].error(
             f"a redundantly actuated robot needs more drives than platform coordinates: "
@@ -138,24 +135,12 @@ def _drive_values(fields: dict[str, Node], defaults: dict[str, float]) -> dict[s
     return out
 
 
-def _branch(node: Node) -> int:
-    value = node.integer()
-    if value not in (1, -1):
-        raise node.error(f"must be +1 or -1, got {value}")
-    return value
-
-
-def _stroke(node: Node, default: tuple[float, float]) -> tuple[float, float]:
-    lo, hi = node.vector(2, "m")
-    if not lo < hi:
-        raise node.error(f"must be [min, max] with min < max (in m), got [{lo:g}, {hi:g}]")
-    return float(lo), float(hi)
-
-
 def _leg(node: Node, kind: PlatformKind, defaults: dict[str, float]):
-    raw = node.mapping(COMMON_LEG_KEYS | set().union(*LEG_KEYS.values()), required={"kind", "base"})
-    leg_kind = raw["kind"].string(tuple(LEG_KINDS))
-    fields = node.mapping(COMMON_LEG_KEYS | LEG_KEYS[leg_kind], required={"kind", "base"})
+    """One leg: the keys every leg has here, the kind's own keys by the kind's ``from_yaml``."""
+    any_kind_keys = set(COMMON_LEG_KEYS).union(*(cls.yaml_keys for cls in LEG_KINDS.values()))
+    raw = node.mapping(any_kind_keys, required={"kind", "base"})
+    cls = LEG_KINDS[raw["kind"].string(tuple(LEG_KINDS))]
+    fields = node.mapping(set(COMMON_LEG_KEYS | cls.yaml_keys), required={"kind", "base"})
     drives = dict(defaults)
     drives.update(_drive_values(fields, defaults))
     if drives["T_max"] <= drives["T_min"]:
@@ -169,44 +154,10 @@ def _leg(node: Node, kind: PlatformKind, defaults: dict[str, float]):
             )
     else:
         anchor = np.zeros(kind.dim)
-    cls = LEG_KINDS[leg_kind]
     links = _links(fields["links"], cls.link_names) if "links" in fields else {}
-    common = dict(base=base, anchor=anchor, links=links, **drives)
-    if leg_kind == "rotary":
-        if kind.dim != 2:
-            raise fields["kind"].error(
-                f"rotary legs are planar; a {kind.name} platform needs slider or telescopic legs"
-            )
-        for key in ("l1", "l2"):
-            if key not in fields:
-                raise node.error(f"missing required key {key} (m) for a rotary leg")
-        return RotaryLeg(
-            **common,
-            l1=fields["l1"].number("m", positive=True),
-            l2=fields["l2"].number("m", positive=True),
-            branch=_branch(fields["branch"]) if "branch" in fields else 1,
-        )
-    if leg_kind == "slider":
-        for key in ("direction", "length"):
-            if key not in fields:
-                raise node.error(f"missing required key {key} for a slider leg")
-        direction = fields["direction"].vector(kind.dim)
-        norm = np.linalg.norm(direction)
-        if norm == 0:
-            raise fields["direction"].error("must be a non-zero vector")
-        return SliderLeg(
-            **common,
-            direction=direction / norm,
-            length=fields["length"].number("m", positive=True),
-            branch=_branch(fields["branch"]) if "branch" in fields else -1,
-            stroke=_stroke(fields["stroke"], (-np.inf, np.inf))
-            if "stroke" in fields
-            else (-np.inf, np.inf),
-        )
-    return TelescopicLeg(
-        **common,
-        stroke=_stroke(fields["stroke"], (0, np.inf)) if "stroke" in fields else (0.0, np.inf),
-    )
+    fixed_sign = branch_value(fields["sign"]) if "sign" in fields else 0
+    common = dict(base=base, anchor=anchor, links=links, fixed_sign=fixed_sign, **drives)
+    return cls.from_yaml(fields, node, kind, common)
 
 
 def _links(node: Node, names: tuple[str, ...]) -> dict[str, LinkBody]:

@@ -33,6 +33,11 @@ class PlatformBody:
     inertia: np.ndarray | float = 0.0
 
 
+#: Most legs (drives) in a robot file. The sign-vector engines handle fewer
+#: (:data:`rpmap.signs.MAX_DRIVES`); kinematics and stiffness take up to this many.
+MAX_LEGS = 64
+
+
 @dataclass(frozen=True)
 class Robot:
     """A redundantly actuated parallel robot (n drives > m platform coordinates)."""
@@ -90,9 +95,20 @@ class Robot:
     def k_phi(self) -> np.ndarray:
         return np.array([leg.k_phi for leg in self.legs])
 
+    def drive_stiffness(self, phi: np.ndarray) -> np.ndarray:
+        """(P, n) drive stiffnesses (N/m, N m/rad) at the drive coordinates φ (P, n): k_phi,
+        or what a leg kind makes of it (a cable with EA: EA / L)."""
+        phi = np.asarray(phi, dtype=float)
+        return np.stack([leg.drive_stiffness(phi[:, k]) for k, leg in enumerate(self.legs)], -1)
+
     @property
     def gear_ratio(self) -> np.ndarray:
         return np.array([leg.gear_ratio for leg in self.legs])
+
+    @property
+    def fixed_signs(self) -> np.ndarray:
+        """(n,) int8: each drive force's fixed sign, +1 / −1, or 0 where it is free."""
+        return np.array([leg.fixed_sign for leg in self.legs], dtype=np.int8)
 
     @property
     def anchors(self) -> np.ndarray:

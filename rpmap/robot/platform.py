@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-FloatArray = np.ndarray
+from rpmap._typing import FloatArray
 
 
 @dataclass(frozen=True)
@@ -179,12 +179,12 @@ def anchor_points(
     for a in range(3):
         first = [0, 0, 0]
         first[a] = 1
-        p_X[:, :, :, 3 + a] = rotated_anchors(tuple(first))
+        p_X[:, :, :, 3 + a] = rotated_anchors((first[0], first[1], first[2]))
         if second:
             for b in range(a, 3):
                 orders = list(first)
                 orders[b] += 1
-                p_AA[:, :, :, a, b] = rotated_anchors(tuple(orders))
+                p_AA[:, :, :, a, b] = rotated_anchors((orders[0], orders[1], orders[2]))
                 p_AA[:, :, :, b, a] = p_AA[:, :, :, a, b]
     return p, p_X, p_AA
 

@@ -7,47 +7,34 @@ The checks are explicit functions rather than a schema library: the messages are
 from __future__ import annotations
 
 import math
-import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Set
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from rpmap.errors import RobotFileError
+from rpmap.inputfile import (
+    MAX_YAML_BYTES,
+    describe_value,
+    exponent_number,
+    parse_yaml_text,
+    read_yaml_file,
+)
 
 
 def read_yaml(path: str | Path, text: str | None = None) -> tuple[Any, str]:
-    """Parse a YAML file with the safe loader; returns (data, text).
+    """Parse a robot file, or robot ``text`` stored elsewhere, with the bounded safe loader.
 
-    Tags that would construct Python objects are refused by the safe loader and reported as a
-    one-line error, like every other syntax problem.
+    Returns (data, text). Tags that would construct Python objects, duplicate keys, alias bombs,
+    deep nesting, special files and non-UTF-8 bytes are one-line errors
+    (:mod:`rpmap.inputfile`).
     """
-    path = str(path)
     if text is None:
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise RobotFileError(path, "", "no such file") from None
-        except (OSError, UnicodeDecodeError) as e:
-            raise RobotFileError(path, "", f"cannot be read: {e}") from e
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise RobotFileError(path, "", f"invalid YAML: {where}{problem}") from None
-    return data, text
-
-
-_YAML11_FLOAT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
-
-
-def _describe(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+        return read_yaml_file(path)
+    if len(text) > MAX_YAML_BYTES:
+        raise RobotFileError(str(path), "", f"too large: more than {MAX_YAML_BYTES} characters")
+    return parse_yaml_text(text, str(path)), text
 
 
 class Node:
@@ -67,13 +54,15 @@ class Node:
         return f"{self.key_path}.{key}" if self.key_path else key
 
     # -- containers -------------------------------------------------------------------------
-    def mapping(self, allowed: set[str], required: set[str] = frozenset()) -> dict[str, Node]:
+    def mapping(
+        self, allowed: Set[str], required: Set[str] = frozenset()
+    ) -> dict[str, Node]:
         """The node as a mapping; unknown keys and missing required keys are errors."""
         if not isinstance(self.value, Mapping):
-            raise self.error(f"must be a mapping, got {_describe(self.value)}")
+            raise self.error(f"must be a mapping, got {describe_value(self.value)}")
         for key in self.value:
             if not isinstance(key, str):
-                raise self.error(f"keys must be strings, got {_describe(key)}")
+                raise self.error(f"keys must be strings, got {describe_value(key)}")
             if key not in allowed:
                 raise RobotFileError(
                     self.path,
@@ -85,17 +74,21 @@ class Node:
                 raise RobotFileError(self.path, self.child_path(key), "missing required key")
         return {k: Node(v, self.path, self.child_path(k)) for k, v in self.value.items()}
 
-    def items(self) -> list[Node]:
+    def items(self, maximum: int | None = None) -> list[Node]:
         if not isinstance(self.value, list) or not self.value:
-            raise self.error(f"must be a non-empty list, got {_describe(self.value)}")
+            raise self.error(f"must be a non-empty list, got {describe_value(self.value)}")
+        if maximum is not None and len(self.value) > maximum:
+            raise self.error(f"at most {maximum} entries, got {len(self.value)}")
         return [Node(v, self.path, self.child_path(i)) for i, v in enumerate(self.value)]
 
     # -- scalars ----------------------------------------------------------------------------
     def string(self, choices: tuple[str, ...] | None = None) -> str:
         if not isinstance(self.value, str):
-            raise self.error(f"must be a string, got {_describe(self.value)}")
+            raise self.error(f"must be a string, got {describe_value(self.value)}")
         if choices is not None and self.value not in choices:
-            raise self.error(f"must be one of {', '.join(choices)}, got {self.value!r}")
+            raise self.error(
+                f"must be one of {', '.join(choices)}, got {describe_value(self.value)}"
+            )
         return self.value
 
     def number(
@@ -106,12 +99,9 @@ class Node:
         nonnegative: bool = False,
         allow_inf: bool = False,
     ) -> float:
-        value = self.value
-        if isinstance(value, str) and _YAML11_FLOAT.fullmatch(value.strip()):
-            # YAML 1.1 (PyYAML) reads 1e6 and 1.0e6 as strings; every user means a number.
-            value = float(value)
+        value = exponent_number(self.value)  # 1e6: a string to YAML 1.1, a number to users
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.error(f"must be a number{_unit(unit)}, got {_describe(value)}")
+            raise self.error(f"must be a number{_unit(unit)}, got {describe_value(value)}")
         value = float(value)
         if math.isnan(value) or (math.isinf(value) and not allow_inf):
             raise self.error(f"must be a finite number{_unit(unit)}, got {value}")
@@ -126,7 +116,7 @@ class Node:
     def integer(self, *, minimum: int | None = None, maximum: int | None = None) -> int:
         value = self.value
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(f"must be an integer, got {_describe(value)}")
+            raise self.error(f"must be an integer, got {describe_value(value)}")
         if minimum is not None and value < minimum:
             raise self.error(f"must be >= {minimum}, got {value}")
         if maximum is not None and value > maximum:
@@ -136,7 +126,7 @@ class Node:
     def vector(self, length: int, unit: str = "") -> np.ndarray:
         if not isinstance(self.value, list) or len(self.value) != length:
             raise self.error(
-                f"must be a list of {length} numbers{_unit(unit)}, got {_describe(self.value)}"
+                f"must be a list of {length} numbers{_unit(unit)}, got {describe_value(self.value)}"
             )
         return np.array(
             [Node(v, self.path, self.child_path(i)).number(unit) for i, v in enumerate(self.value)]

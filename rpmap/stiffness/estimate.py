@@ -29,13 +29,15 @@ CSV format read by :func:`read_force_measurements` (one row per reading, header 
 from __future__ import annotations
 
 import csv
+import io
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rpmap.errors import PoseError, RpmapError
+from rpmap.errors import PoseError
+from rpmap.inputfile import MAX_CSV_BYTES, read_text_file
 from rpmap.stiffness.matrices import FloatArray
 
 #: Readings of one pose may differ in their recorded coordinates by at most this much (m or rad).
@@ -172,11 +174,12 @@ def read_force_measurements(
     """
     path = Path(path)
     ang = tuple(False for _ in coordinates) if angular is None else tuple(angular)
-    try:
-        with path.open(newline="") as f:
-            rows = list(csv.DictReader(f))
-    except OSError as e:
-        raise RpmapError(f"{path}: cannot read: {e.strerror}") from e
+    reader = csv.DictReader(io.StringIO(read_text_file(path, MAX_CSV_BYTES), newline=""))
+    columns = [c.strip() for c in reader.fieldnames or []]
+    repeated = sorted({c for c in columns if c and columns.count(c) > 1})
+    if repeated:
+        raise PoseError(f"{path}: line 1: column {', '.join(repeated)} given twice")
+    rows = list(reader)
     if not rows:
         raise PoseError(f"{path}: no readings (a header and one row per reading are needed)")
     header = set(rows[0])

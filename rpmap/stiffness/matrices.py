@@ -25,9 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rpmap._typing import FloatArray
 from rpmap.errors import PoseError, RpmapError
-
-FloatArray = NDArray[np.float64]
 
 #: K_X counts as positive definite when its smallest eigenvalue exceeds this fraction of its
 #: largest eigenvalue magnitude (guards against calling round-off "stiff").
@@ -85,7 +84,8 @@ def passive_stiffness(jacobian: ArrayLike, k_phi: ArrayLike) -> FloatArray:
     jacobian
         Shape (P, n, m) or (n, m): J⁺ = dΦ/dX.
     k_phi
-        Shape (n,): drive stiffnesses (N·m/rad for rotary, N/m for linear drives); 0 = compliant.
+        Shape (n,) or (P, n): drive stiffnesses (N·m/rad for rotary, N/m for linear drives);
+        0 = compliant; (P, n) where they depend on the pose (a cable's EA / L).
 
     Returns
     -------
@@ -94,9 +94,11 @@ def passive_stiffness(jacobian: ArrayLike, k_phi: ArrayLike) -> FloatArray:
     """
     J = _as_stack("jacobian", jacobian, 3)
     k = np.asarray(k_phi, dtype=np.float64)
-    if k.shape != (J.shape[1],):
-        raise PoseError(f"k_phi: expected shape ({J.shape[1]},), got {k.shape}")
-    return np.einsum("pki,k,pkj->pij", J, k, J)
+    if k.shape not in ((J.shape[1],), J.shape[:2]):
+        raise PoseError(
+            f"k_phi: expected shape ({J.shape[1]},) or {J.shape[:2]}, got {k.shape}"
+        )
+    return np.einsum("pki,pk,pkj->pij", J, np.broadcast_to(k, J.shape[:2]), J)
 
 
 def apply_gear_ratios(
@@ -164,7 +166,7 @@ def evaluate_stiffness(
     T
         Shape (P, n) or (n,): drive forces; *motor* torques when ``gear_ratio`` is given.
     k_phi
-        Shape (n,): drive stiffnesses; the motors' k_Θ when ``gear_ratio`` is given.
+        Shape (n,) or (P, n): drive stiffnesses; the motors' k_Θ when ``gear_ratio`` is given.
     gear_ratio
         Shape (n,) or scalar, optional: per-drive ratio i_k (5.1.6). ``None`` = direct drives.
     """

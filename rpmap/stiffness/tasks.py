@@ -233,10 +233,16 @@ def _linprog(c, A_eq, b_eq, bounds):
     return linprog(c, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
 
 
+def _sign_bounds(fixed: FloatArray) -> list[tuple[float | None, float | None]]:
+    """Bounds of the variables T: ≥ 0 for a drive fixed to +1, ≤ 0 for −1, else free."""
+    return [(0.0, None) if f > 0 else (None, 0.0) if f < 0 else (None, None) for f in fixed]
+
+
 def _min_max_ratio(
-    A: FloatArray, b: FloatArray, T_max: FloatArray
+    A: FloatArray, b: FloatArray, T_max: FloatArray, fixed: FloatArray
 ) -> tuple[int, FloatArray | None]:
-    """Solve min t s.t. A T = b, |T_k| ≤ t T_max,k for one pose; return (status, T)."""
+    """Solve min t s.t. A T = b, |T_k| ≤ t T_max,k, sign(T_k) = fixed_k where fixed_k ≠ 0, for
+    one pose; return (status, T)."""
     r, n = A.shape
     finite = np.isfinite(T_max)
     # variables [T (n), t]; −T_k − t T_max,k ≤ 0 and T_k − t T_max,k ≤ 0 for finite bounds
@@ -255,7 +261,7 @@ def _min_max_ratio(
         b_ub=np.zeros(2 * idx.size),
         A_eq=np.hstack([A, np.zeros((r, 1))]),
         b_eq=b,
-        bounds=[(None, None)] * n + [(0, None)],
+        bounds=_sign_bounds(fixed) + [(0, None)],
         method="highs",
     )
     if res.status != 0:
@@ -266,7 +272,7 @@ def _min_max_ratio(
 
 
 def _solve_equalities(
-    A: FloatArray, b: FloatArray, T_max: FloatArray, todo: NDArray[np.bool_]
+    A: FloatArray, b: FloatArray, T_max: FloatArray, todo: NDArray[np.bool_], fixed: FloatArray
 ) -> tuple[NDArray[np.int8], FloatArray]:
     """Equality tasks: T with A T = b (see the module docstring for the criterion)."""
     P, r, n = A.shape
@@ -284,25 +290,32 @@ def _solve_equalities(
         T[good] = T_good
         status[good] = STATUS_SOLVED
         over = np.any(np.abs(T_good) > T_max * (1.0 + BOUND_RTOL), axis=1)
+        over |= np.any(T_good * fixed < 0, axis=1)  # a fixed drive sign is violated
         for p_local in np.flatnonzero(over):
             p = good[p_local]
             if r == n:
                 status[p], T[p] = STATUS_INFEASIBLE, np.nan
                 continue
-            st, t = _min_max_ratio(A[p], b[p], T_max)
+            st, t = _min_max_ratio(A[p], b[p], T_max, fixed)
             status[p] = st
             T[p] = t if t is not None else np.nan
     return status, T
 
 
 def _maximise(
-    c: FloatArray, A: FloatArray, b: FloatArray, T_max: FloatArray, todo: NDArray[np.bool_]
+    c: FloatArray,
+    A: FloatArray,
+    b: FloatArray,
+    T_max: FloatArray,
+    todo: NDArray[np.bool_],
+    fixed: FloatArray,
 ) -> tuple[NDArray[np.int8], FloatArray]:
-    """LP tasks: per pose maximise c·T s.t. A T = b, −T_max ≤ T ≤ T_max (HiGHS)."""
+    """LP tasks: per pose maximise c·T s.t. A T = b, −T_max ≤ T ≤ T_max, and T_k ≥ 0 (≤ 0)
+    where drive k's sign is fixed to +1 (−1) (HiGHS)."""
     P, r, n = A.shape
     status = np.full(P, STATUS_SINGULAR, dtype=np.int8)
     T = np.full((P, n), np.nan)
-    bounds = np.column_stack([-T_max, T_max])
+    bounds = np.column_stack([np.where(fixed > 0, 0.0, -T_max), np.where(fixed < 0, 0.0, T_max)])
     for p in np.flatnonzero(todo):
         As, bs, _ = _scale_rows(A[p : p + 1], b[p : p + 1])
         res = _linprog(-c[p], As[0], bs[0], bounds)
@@ -329,6 +342,7 @@ def solve_stiffness_task(
     gear_ratio: ArrayLike | None = None,
     singular_threshold: float = DEFAULT_SINGULAR_THRESHOLD,
     condition_on: str = "total",
+    fixed_signs: ArrayLike | None = None,
 ) -> StiffnessTaskResult:
     """Solve a stiffness control task (module docstring) at every pose.
 
@@ -362,6 +376,11 @@ def solve_stiffness_task(
         K_Φ = 0; the reading under which the Fig. 5.4 study is feasible with T_max = 10 N·m —
         cancelling the anisotropy of a 10⁴–10⁵ N/m K_Xp needs far larger torques). K_Xp is
         computed from ``k_phi`` and reported either way; ``objective`` is then k_a11 or K_Sa.
+    fixed_signs
+        (n,), optional: +1 / −1 where a drive's force has a fixed sign (a cable's +1), 0 where
+        it is free. The LP tasks bound those forces to their sign; an equality task's solution
+        that violates one is replaced by a sign-respecting solution of the same equations where
+        one exists (min max |T_k|/T_max,k), else the pose is infeasible.
 
     Raises
     ------
@@ -380,6 +399,9 @@ def solve_stiffness_task(
     if gear_ratio is not None:
         J, H = apply_gear_ratios(J, H, gear_ratio)
     kp = np.zeros(n) if k_phi is None else np.asarray(k_phi, dtype=np.float64)
+    fixed = np.zeros(n) if fixed_signs is None else np.asarray(fixed_signs, dtype=np.float64)
+    if fixed.shape != (n,) or not np.all(np.isin(fixed, (-1.0, 0.0, 1.0))):
+        raise PoseError(f"fixed_signs: expected ({n},) entries +1, -1 or 0, got {fixed_signs!r}")
     t_max = np.broadcast_to(
         np.asarray(np.inf if T_max is None else T_max, dtype=np.float64), (n,)
     ).copy()
@@ -447,9 +469,9 @@ def solve_stiffness_task(
         objective_const = np.einsum("pi,pij,pj->p", directions, Kp_cond, directions)
 
     if task.startswith("max-"):
-        status, T = _maximise(objective_row, A_eq, b_eq, t_max, todo)
+        status, T = _maximise(objective_row, A_eq, b_eq, t_max, todo, fixed)
     else:
-        status, T = _solve_equalities(A_eq, b_eq, t_max, todo)
+        status, T = _solve_equalities(A_eq, b_eq, t_max, todo, fixed)
     status[~reachable] = STATUS_UNREACHABLE
     Kp_out = np.where(reachable[:, None, None], Kp, np.nan)
     K_Xa = np.full((P, m, m), np.nan)
@@ -483,6 +505,7 @@ def sweep_max_directional(
     gear_ratio: ArrayLike | None = None,
     singular_threshold: float = DEFAULT_SINGULAR_THRESHOLD,
     condition_on: str = "total",
+    fixed_signs: ArrayLike | None = None,
 ) -> FloatArray:
     """Maximised K_S for each pose and each of D directions (one LP each), shape (P, D).
 
@@ -505,6 +528,7 @@ def sweep_max_directional(
             gear_ratio=gear_ratio,
             singular_threshold=singular_threshold,
             condition_on=condition_on,
+            fixed_signs=fixed_signs,
         )
         out[:, j] = res.objective
     return out

@@ -1,4 +1,4 @@
-"""Map files (HDF5, format "rpmap-areas", format_version 1): the only h5py user for maps.
+"""Areas maps (HDF5, format "rpmap-areas", format_version 1) on the base of :mod:`rpmap.io.base`.
 
 Writing is in two stages so that no reader ever accepts an unfinished map:
 
@@ -10,15 +10,19 @@ Writing is in two stages so that no reader ever accepts an unfinished map:
 2. :meth:`MapWriter.finalize` labels the areas, computes the summary (streaming the work file in
    slabs of whole hyperplanes along the first grid axis, :data:`SLAB_POSES`, so memory does not
    grow with the grid), writes the final layout into ``OUT.tmp``, renames it to ``OUT`` (atomic
-   on one file system, ``os.replace``) and deletes the work file. The final file depends only on the per-pose results, so a resumed run gives the same
-   datasets and attributes as an uninterrupted one (apart from ``started``, ``finished`` and
-   ``command``).
+   on one file system, ``os.replace``) and deletes the work file. The final file depends only on
+   the per-pose results, so a resumed run gives the same datasets and attributes as an
+   uninterrupted one (apart from ``started``, ``finished`` and ``command``).
 
 Final layout (P = prod(shape) poses in C order, S = 2**n sign vectors, B = ceil(S/8)):
 
-- root attrs: format, format_version, rpmap_version, robot_name, robot_path, robot_yaml, command,
-  engine, solver, tolerances (JSON), T_min (n,), T_max (n,), max_force_ratio, singular_threshold,
-  n, m, n_signs, chunk_size, started, finished, complete, axes.
+- root attrs (those of every result, :mod:`rpmap.io.base`: format, format_version,
+  rpmap_version, robot_name, robot_path, robot_yaml, command, started, finished, complete) and
+  engine, solver, tolerances (JSON), T_min (n,), T_max (n,), max_force_ratio,
+  singular_threshold, n, m, n_signs, chunk_size, axes, capacity (JSON, or ""), kernels
+  ("compiled" or "numpy": which code computed the results; maps made before it was stored
+  lack it), fixed_signs (n,) int8 (+1 / -1 where a drive's sign is fixed, a cable's +1; 0 where it is free: sign
+  vectors disagreeing with it are never good; maps written before it was stored: all free).
 - /grid/<axis>: values in file units, attrs unit ("m"|"deg"), wraps.
 - /poses/reachable, /poses/singular (*shape) bool; /poses/conditioning (*shape) float64, unit "1".
 - /signs/matrix (S, n) int8, attr index_rule; /signs/strings (S,) bytes.
@@ -27,30 +31,84 @@ Final layout (P = prod(shape) poses in C order, S = 2**n sign vectors, B = ceil(
 - /areas/labels (K, *shape) int32 gzip (shuffled; one HDF5 chunk per sign vector and slab),
   /areas/sign_index (K,), /areas/table/{sign_index, area_id, size, share} (one row per area;
   share of tested poses).
+- /capacity (``rpmap areas --capacity``): the group of :mod:`rpmap.io.capacity`.
 - /summary/coverage, n_areas, undecided, rank, good_count, largest_share (S,); attributes
   n_tested, n_reachable, n_singular (pose counts).
+
+Every dataset has a ``unit`` (pose counts "poses", the grid m/deg, everything else "1"), and the
+netCDF model of :mod:`rpmap.io.base` (``units``, ``long_name``, ``Conventions``; not in older
+files): root coordinate variables ``/<axis>`` (file units), ``/sign`` (S,) strings, ``/drive``
+(n,) 1…n; root dimensions ``/pose`` (P) and ``/sign_byte`` (B); ``/result/chunk``,
+``/areas/labelled_sign`` (K), ``/areas/table/area``. Dimensions: poses/* (*grid), signs/matrix
+(sign, drive), signs/strings and summary/* (sign), result/good|undecided (pose, sign_byte),
+result/chunk_done (chunk), areas/labels (labelled_sign, *grid; CF ``coordinates`` sign_index),
+areas/sign_index (labelled_sign), areas/table/* (area), capacity/margin (pose, sign),
+capacity/best_* (pose). The work file has the same dimensions (work/* along pose).
 """
 
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import math
 import os
+import sys
+import zlib
+from collections import deque
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import h5py
 import numpy as np
 
+from rpmap._version import __version__
+from rpmap.areas import AreaStitcher, label_packed, label_shuffled, rank_signs
 from rpmap.errors import ResultFileError
 from rpmap.grid import MapAxis, count_chunks, grid_shape
+from rpmap.io.base import (
+    CONVENTIONS,
+    KINDS,
+    READ_ERRORS,
+    XARRAY_MAX_BYTES,
+    XarrayVariable,
+    add_dimension,
+    add_pose_dimension,
+    add_sign_dimensions,
+    attach_dimensions,
+    attr_text,
+    check_written,
+    check_xarray_size,
+    close_file,
+    copy_group,
+    create_dataset,
+    create_file,
+    damaged,
+    label_datasets,
+    memory_path,
+    open_result,
+    open_stored,
+    partial_path,
+    plain_attrs,
+    publish,
+    read_grid,
+    require_xarray,
+    string_dtype,
+    tmp_path,
+    utc_now,
+    variable_attrs,
+    write_grid,
+)
+from rpmap.io.capacity import LONG_NAMES as CAPACITY_LONG_NAMES
+from rpmap.io.capacity import create_capacity_group, write_capacity_rows
+from rpmap.outputfile import atomic_output
+from rpmap.signs import INDEX_RULE, sign_matrix, sign_string
 
-FORMAT = "rpmap-areas"
-FORMAT_VERSION = 1
-PARTIAL_SUFFIX = ".partial"
-TMP_SUFFIX = ".tmp"
+# rpmap.areas_kernels (numba) is imported where used: numba takes a while to import.
+
+FORMAT = KINDS["areas"].format
+FORMAT_VERSION = KINDS["areas"].version
 # gzip level of /areas/labels (shuffled int32; level 2 is about twice as fast as 4, files barely
 # larger: areas compress very well)
 LABELS_COMPRESSION_LEVEL = 2
@@ -58,19 +116,7 @@ LABELS_COMPRESSION_LEVEL = 2
 VOLATILE_ATTRS = frozenset({"started", "finished", "command"})
 
 
-def utc_now() -> str:
-    """The current time as stored in every result file (ISO 8601, UTC, seconds)."""
-    return _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
-
-
-def partial_path(out_path: str | os.PathLike) -> Path:
-    """The work file of a map being computed: ``OUT.partial``."""
-    return Path(str(out_path) + PARTIAL_SUFFIX)
-
-
 def _sign_tables(n: int) -> tuple[np.ndarray, np.ndarray]:
-    from rpmap.signs import sign_matrix, sign_string
-
     matrix = np.asarray(sign_matrix(n), dtype=np.int8)
     strings = np.array([sign_string(k, n) for k in range(2**n)], dtype=f"S{n}")
     return matrix, strings
@@ -107,6 +153,11 @@ class MapHeader:
     command: str = ""
     rpmap_version: str = field(default="")
     capacity: dict[str, Any] | None = None  # JSON-able attrs of /capacity/margin, when mapped
+    #: Which code computed the results: "compiled" (numba kernels), "numpy" (--numpy, the
+    #: reference code) or "custom" (a caller's evaluate function); their conditioning differs in
+    #: the last bits, so a resume never mixes them.
+    kernels: str = "compiled"
+    fixed_signs: np.ndarray | None = None  # (n,) int8: +1 / -1 fixed, 0 free; None: all free
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -129,20 +180,31 @@ class MapHeader:
         return count_chunks(self.n_poses, self.chunk_size)
 
 
-def estimate_output_bytes(shape: Sequence[int], n: int) -> int:
-    """Rough size of a map file in bytes (uncompressed upper bound of the big datasets).
+#: Bytes of a map file before any pose: HDF5 metadata (dimension scales included), the root
+#: attributes (robot file text, command) and the small datasets, each chunked for its checksum
+#: (measured on the shipped robots: 88-112 kB).
+MAP_FILE_OVERHEAD_BYTES = 92_000
 
-    Counts the packed good/undecided bits, the per-pose datasets and the area labels at one
-    byte per pose and sign vector (gzip typically does much better).
+
+def estimate_output_bytes(shape: Sequence[int], n: int) -> int:
+    """Expected size of a map file in bytes (within x1.5 of the written file on the shipped
+    robots, tests/test_estimates.py).
+
+    Per pose: ``poses/conditioning`` (8 B) and ``reachable``/``singular`` (1 B each), stored
+    uncompressed; the gzip'ed good bits (~8 % of their ceil(2**n / 8) bytes); the gzip'ed area
+    labels (~0.05 B per pose and labelled sign vector, a quarter of the 2**n, at least 4).
+    Per sign vector: the summary and area-table rows (~64 B). Plus
+    :data:`MAP_FILE_OVERHEAD_BYTES`.
     """
     n_poses = math.prod(shape)
-    n_bytes = -(-(2**n) // 8)
-    return int(n_poses * (2 * n_bytes + 10) + n_poses * (2**n) // 4)
+    n_signs = 2**n
+    packed = -(-n_signs // 8)
+    labelled = min(n_signs, max(4, n_signs // 4))
+    per_pose = 10 + 0.08 * packed + 0.05 * labelled
+    return int(MAP_FILE_OVERHEAD_BYTES + n_poses * per_pose + 64 * n_signs)
 
 
 def _root_attrs(header: MapHeader) -> dict[str, Any]:
-    from rpmap import __version__
-
     return {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
@@ -162,51 +224,18 @@ def _root_attrs(header: MapHeader) -> dict[str, Any]:
         "m": int(header.m),
         "n_signs": int(header.n_signs),
         "chunk_size": int(header.chunk_size),
-        "axes": np.array([a.name for a in header.axes], dtype=h5_string_dtype()),
+        "axes": np.array([a.name for a in header.axes], dtype=string_dtype()),
         "capacity": json.dumps(header.capacity, sort_keys=True) if header.capacity else "",
+        "kernels": header.kernels,
+        "fixed_signs": _fixed_signs(header),
     }
 
 
-def h5_string_dtype():
-    import h5py
-
-    return h5py.string_dtype("utf-8")
-
-
-def _write_grid(f, axes: Sequence[MapAxis]) -> None:
-    g = f.create_group("grid")
-    for axis in axes:
-        d = g.create_dataset(axis.name, data=axis.file_values)
-        d.attrs["unit"] = axis.unit
-        d.attrs["wraps"] = bool(axis.wraps)
-
-
-def _read_grid(f, where: str) -> tuple[MapAxis, ...]:
-    try:
-        names = [attr_text(x) for x in f.attrs["axes"]]
-        axes = []
-        for name in names:
-            d = f["grid"][name]
-            unit = attr_text(d.attrs["unit"])
-            values = np.asarray(d[()], dtype=float)
-            angular = unit == "deg"
-            axis = MapAxis(
-                name=name,
-                values=np.radians(values) if angular else values,
-                angular=angular,
-                wraps=bool(d.attrs["wraps"]),
-            )
-            axes.append(axis)
-    except (KeyError, ValueError, TypeError, OSError) as e:
-        raise ResultFileError(f"{where}: damaged grid ({e})") from e
-    return tuple(axes)
-
-
-def attr_text(value: Any) -> str:
-    """An HDF5 string attribute or element as str (h5py gives bytes or str)."""
-    if isinstance(value, bytes):
-        return value.decode("utf-8")
-    return str(value)
+def _fixed_signs(header: MapHeader) -> np.ndarray:
+    """(n,) int8: the header's fixed drive signs, zeros (all free) when not given."""
+    if header.fixed_signs is None:
+        return np.zeros(int(header.n), dtype=np.int8)
+    return np.asarray(header.fixed_signs, dtype=np.int8)
 
 
 @dataclass(frozen=True)
@@ -307,21 +336,21 @@ class MapWriter:
             ds["work/singular"][start:stop] = joined("singular")
             ds["result/good"][start:stop] = joined("good")
             ds["result/undecided"][start:stop] = joined("undecided")
-            if run[0].capacity is not None:
-                from rpmap.storage_capacity import write_capacity_rows
-
-                for chunk in run:
+            for chunk in run:  # all chunks of a map have capacity rows, or none has
+                if chunk.capacity is not None:
                     write_capacity_rows(f, chunk.index * h.chunk_size, chunk.capacity)
         f.flush()
+        check_written(f)  # a chunk is marked done only when its data is on disk
         for run in runs:
             ds["result/chunk_done"][run[0].index : run[-1].index + 1] = True
         f.flush()
+        check_written(f)
 
     def close(self) -> None:
         """Close the work file (it stays incomplete; --resume can continue it)."""
         self._datasets = None
         if self._f is not None:
-            self._f.close()
+            close_file(self._f, check=False)
             self._f = None
 
     def __enter__(self) -> MapWriter:
@@ -352,13 +381,7 @@ class MapWriter:
         ResultFileError
             If some chunk is not written yet.
         """
-        import zlib
-
-        import h5py
-
-        from rpmap.areas import AreaStitcher, label_packed, label_shuffled, rank_signs
         from rpmap.areas_kernels import count_sizes, map_labels
-        from rpmap.signs import INDEX_RULE
 
         if self.pending_chunks:
             raise ResultFileError(
@@ -375,34 +398,39 @@ class MapWriter:
         matrix, strings = _sign_tables(h.n)
         bits_layout = _bits_layout((P, B))
 
-        tmp = Path(str(self.out_path) + TMP_SUFFIX)
+        tmp = tmp_path(self.out_path)
         cache = 4 * bits_layout["chunks"][0] * B if bits_layout else 2**20
-        with (
-            h5py.File(tmp, "w", rdcc_nbytes=cache, rdcc_w0=1.0) as out,
-            _ordered_map(n_threads) as run_all,
-        ):
+        out = create_file(tmp, rdcc_nbytes=cache, rdcc_w0=1.0)
+        with out, _ordered_map(n_threads) as run_all:
             for key, value in _root_attrs(h).items():
                 out.attrs[key] = value
             out.attrs["started"] = src.attrs["started"]
-            if "capacity" in src:
-                src.copy(src["capacity"], out, name="capacity")
             out.attrs["complete"] = False
-            _write_grid(out, h.axes)
+            write_grid(out, h.axes)
+            _add_map_dimensions(out, h)
+            if "capacity" in src:
+                copy_group(src["capacity"], out, "capacity")
+            grid_dims = tuple(a.name for a in h.axes)
             poses = out.create_group("poses")
-            reachable_ds = poses.create_dataset("reachable", shape=shape, dtype=bool)
-            conditioning_ds = poses.create_dataset("conditioning", shape=shape, dtype=np.float64)
+            reachable_ds = create_dataset(poses, "reachable", shape=shape, dtype=bool)
+            conditioning_ds = create_dataset(poses, "conditioning", shape=shape, dtype=np.float64)
             conditioning_ds.attrs["unit"] = "1"
-            singular_ds = poses.create_dataset("singular", shape=shape, dtype=bool)
+            singular_ds = create_dataset(poses, "singular", shape=shape, dtype=bool)
+            for d in (reachable_ds, conditioning_ds, singular_ds):
+                attach_dimensions(d, grid_dims)
             signs = out.create_group("signs")
-            d = signs.create_dataset("matrix", data=matrix)
+            d = create_dataset(signs, "matrix", data=matrix)
             d.attrs["index_rule"] = "row k: " + INDEX_RULE
-            signs.create_dataset("strings", data=strings)
+            attach_dimensions(d, ("sign", "drive"))
+            attach_dimensions(create_dataset(signs, "strings", data=strings), ("sign",))
             res = out.create_group("result")
             good_ds = res.create_dataset("good", shape=(P, B), dtype=np.uint8, **bits_layout)
             undecided_ds = res.create_dataset(
                 "undecided", shape=(P, B), dtype=np.uint8, **bits_layout
             )
-            res.create_dataset("chunk_done", data=np.asarray(src["result/chunk_done"][()]))
+            _add_result_dimensions(res, h.n_chunks, good_ds, undecided_ds)
+            done = create_dataset(res, "chunk_done", data=np.asarray(src["result/chunk_done"][()]))
+            attach_dimensions(done, ("chunk",))
 
             # one pass over the work file: copy, count bits and tested poses, compare mirrors
             good_count = np.zeros(S, dtype=np.int64)
@@ -447,8 +475,8 @@ class MapWriter:
             }
             to_label = [int(k) for k in with_good if int(k) not in copy_of]
             rows_of: dict[int, list[int]] = {}
-            for row, k in enumerate(with_good):
-                rows_of.setdefault(copy_of.get(int(k), int(k)), []).append(row)
+            for row, sign in enumerate(with_good):
+                rows_of.setdefault(copy_of.get(int(sign), int(sign)), []).append(row)
 
             areas = out.create_group("areas")
             chunk = (1, rows, *shape[1:])
@@ -462,7 +490,11 @@ class MapWriter:
                 shuffle=bool(K),
             )
             labels_ds.attrs["unit"] = "1"
-            areas.create_dataset("sign_index", data=with_good.astype(np.int64))
+            labels_ds.attrs["coordinates"] = "sign_index"  # CF: the sign index of each row
+            add_dimension(areas, "labelled_sign", K, "sign vectors with a good pose")
+            attach_dimensions(labels_ds, ("labelled_sign", *grid_dims))
+            d = create_dataset(areas, "sign_index", data=with_good.astype(np.int64))
+            attach_dimensions(d, ("labelled_sign",))
 
             def write_labels(k: int, r0: int, blob: bytes) -> None:
                 for row in rows_of[k]:
@@ -471,13 +503,14 @@ class MapWriter:
             found: dict[int, tuple[int, np.ndarray]] = {}  # sign -> (n_areas, sizes)
             chunk_poses = rows * plane
             if len(slabs) == 1:
+                assert good_slab is not None  # one slab: kept from the first pass
                 column_of, columns = _sign_columns(good_slab, to_label)
                 good_slab = None
 
                 def label_whole(k: int) -> tuple[int, np.ndarray, bytes]:
                     packed = columns[column_of[k // 8]].reshape(-1, 1)
                     count, sizes, shuffled = label_shuffled(packed, k % 8, shape, wraps, P)
-                    return count, sizes, zlib.compress(shuffled, LABELS_COMPRESSION_LEVEL)
+                    return count, sizes, zlib.compress(shuffled.data, LABELS_COMPRESSION_LEVEL)
 
                 for k, (count, sizes, blob) in zip(
                     to_label, run_all(label_whole, to_label), strict=True
@@ -537,8 +570,8 @@ class MapWriter:
             n_areas = np.zeros(S, dtype=np.int64)
             largest = np.zeros(S, dtype=np.int64)
             table_sign, table_id, table_size, table_share = [], [], [], []
-            for k in with_good:
-                k = int(k)
+            for sign in with_good:
+                k = int(sign)
                 count, sizes = found[copy_of.get(k, k)]
                 n_areas[k] = count
                 largest[k] = int(sizes.max()) if count else 0
@@ -551,32 +584,44 @@ class MapWriter:
             def _cat(parts, dtype):
                 return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
 
-            table.create_dataset("sign_index", data=_cat(table_sign, np.int64))
-            table.create_dataset("area_id", data=_cat(table_id, np.int64))
-            table.create_dataset("size", data=_cat(table_size, np.int64))
-            d = table.create_dataset("share", data=_cat(table_share, np.float64))
-            d.attrs["unit"] = "1"
+            table_columns = {
+                "sign_index": _cat(table_sign, np.int64),
+                "area_id": _cat(table_id, np.int64),
+                "size": _cat(table_size, np.int64),
+                "share": _cat(table_share, np.float64),
+            }
+            add_dimension(table, "area", table_columns["size"].size, "area (one row per area)")
+            for name, column in table_columns.items():
+                attach_dimensions(create_dataset(table, name, data=column), ("area",))
+            table["share"].attrs["unit"] = "1"
 
             coverage = good_count / n_tested if n_tested else np.zeros(S)
             summ = out.create_group("summary")
-            d = summ.create_dataset("coverage", data=coverage)
+            d = create_dataset(summ, "coverage", data=coverage)
             d.attrs["unit"] = "1"
-            summ.create_dataset("n_areas", data=n_areas)
-            summ.create_dataset("undecided", data=undecided_count)
-            summ.create_dataset("rank", data=rank_signs(coverage))
-            summ.create_dataset("good_count", data=good_count)
-            d = summ.create_dataset(
-                "largest_share", data=largest / n_tested if n_tested else np.zeros(S)
+            create_dataset(summ, "n_areas", data=n_areas)
+            create_dataset(summ, "undecided", data=undecided_count)
+            create_dataset(summ, "rank", data=rank_signs(coverage))
+            create_dataset(summ, "good_count", data=good_count)
+            d = create_dataset(
+                summ, "largest_share", data=largest / n_tested if n_tested else np.zeros(S)
             )
             d.attrs["unit"] = "1"
+            for d in summ.values():
+                attach_dimensions(d, ("sign",))
             summ.attrs["n_tested"] = n_tested
             summ.attrs["n_reachable"] = n_reachable
             summ.attrs["n_singular"] = n_singular
-            _label_units(out)
+            label_datasets(out, _POSE_COUNTS, LONG_NAMES)
             out.attrs["finished"] = utc_now()
             out.attrs["complete"] = True
+        try:
+            close_file(out)  # a failed write: the work file stays, to finalize again (--resume)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
         self.close()
-        os.replace(tmp, self.out_path)
+        publish(tmp, self.out_path)
         partial_path(self.out_path).unlink(missing_ok=True)
         return self.out_path
 
@@ -604,8 +649,6 @@ def slab_rows(shape: Sequence[int], n_bytes: int) -> int:
 def _deflate_labels(labels: np.ndarray, n_areas: int, chunk_poses: int) -> tuple[np.ndarray, bytes]:
     """Area sizes (n_areas,) of flat labels, and their /areas/labels chunk as stored: int32
     padded with 0 to ``chunk_poses``, shuffled, gzip (the dataset's filters, applied here)."""
-    import zlib
-
     from rpmap.areas_kernels import sizes_and_shuffle
 
     sizes, shuffled = sizes_and_shuffle(labels, n_areas, chunk_poses)
@@ -622,8 +665,6 @@ class _ordered_map:
 
     def __enter__(self):
         if self.n_threads > 1:
-            from concurrent.futures import ThreadPoolExecutor
-
             self._pool = ThreadPoolExecutor(self.n_threads)
         return self.run_all
 
@@ -636,8 +677,6 @@ class _ordered_map:
         if self._pool is None:
             yield from map(fn, items)
             return
-        from collections import deque
-
         pending: deque = deque()
         for item in items:
             pending.append(self._pool.submit(fn, item))
@@ -670,8 +709,6 @@ def _write_bits(ds, start: int, packed: np.ndarray, run_all) -> None:
     0); the rows of a chunk shared with the previous or next slab go through h5py (the file's
     chunk cache keeps that chunk until it is complete).
     """
-    import zlib
-
     P = ds.shape[0]
     stop = start + packed.shape[0]
     c = ds.chunks[0]
@@ -692,7 +729,7 @@ def _write_bits(ds, start: int, packed: np.ndarray, run_all) -> None:
             return None
         if rows.shape[0] < c:
             rows = np.concatenate([rows, np.zeros((c - rows.shape[0], rows.shape[1]), np.uint8)])
-        return zlib.compress(np.ascontiguousarray(rows), BITS_COMPRESSION_LEVEL)
+        return zlib.compress(np.ascontiguousarray(rows).data, BITS_COMPRESSION_LEVEL)
 
     for j, blob in zip(range(first, last), run_all(deflate, range(first, last)), strict=True):
         if blob is not None:
@@ -714,8 +751,6 @@ def _bits_layout(shape: tuple[int, int]) -> dict[str, Any]:
 
 def _as_words(packed: np.ndarray) -> np.ndarray | None:
     """Packed rows (P, B) as little-endian uint64 words (P, B/8), or None when B % 8 != 0."""
-    import sys
-
     if packed.shape[1] % 8 or sys.byteorder != "little":
         return None
     return np.ascontiguousarray(packed, dtype=np.uint8).view(np.uint64)
@@ -746,59 +781,114 @@ def _mirror_differences(packed: np.ndarray, S: int) -> np.ndarray:
 
 
 # Datasets counted in poses; every other dataset without a unit is dimensionless ("1").
-_POSE_COUNTS = frozenset({"areas/table/size", "summary/good_count", "summary/undecided"})
+_POSE_COUNTS = {
+    name: "poses" for name in ("areas/table/size", "summary/good_count", "summary/undecided")
+}
+#: ``long_name`` of every dataset of a map (grid axes: "grid axis <name>").
+LONG_NAMES = {
+    "pose": "pose index of the grid flattened in C order",
+    "sign_byte": "byte of packed sign-vector bits (bit k % 8 of byte k // 8, bitorder little)",
+    "poses/reachable": "the legs close at the pose",
+    "poses/singular": "reachable, conditioning below the singularity threshold",
+    "poses/conditioning": "conditioning of the Jacobian (sigma_min / sigma_max)",
+    "signs/matrix": "sign vector of the drive forces (+1 or -1 per drive)",
+    "signs/strings": "sign vector as a string of + and -",
+    "result/good": "packed bits: the sign vector is good at the pose",
+    "result/undecided": "packed bits: the test of the sign vector was undecided",
+    "result/chunk": "chunk of poses computed together",
+    "result/chunk_done": "the chunk of poses is computed",
+    "areas/labelled_sign": "sign vectors with a good pose",
+    "areas/labels": "connected area id of the sign vector (0 outside every area)",
+    "areas/sign_index": "sign index of the labels",
+    "areas/table/area": "area (one row per area)",
+    "areas/table/sign_index": "sign index of the area",
+    "areas/table/area_id": "area id (label) within its sign vector",
+    "areas/table/size": "number of poses in the area",
+    "areas/table/share": "share of the tested poses in the area",
+    "summary/coverage": "share of the tested poses where the sign vector is good",
+    "summary/n_areas": "number of connected areas of the sign vector",
+    "summary/undecided": "number of poses where the test of the sign vector was undecided",
+    "summary/rank": "rank of the sign vector by coverage (0 = largest)",
+    "summary/good_count": "number of poses where the sign vector is good",
+    "summary/largest_share": "share of the tested poses in the largest area of the sign vector",
+    **{k: v for k, v in CAPACITY_LONG_NAMES.items() if k.startswith("capacity/")},
+}
 
 
-def _label_units(f) -> None:
-    """Give every dataset a ``unit`` attribute (the grid's were set when written)."""
+def _add_map_dimensions(f: h5py.File, header: MapHeader) -> None:
+    """The root dimensions of a map beside the grid axes: sign, drive, pose, sign_byte."""
+    _, strings = _sign_tables(header.n)
+    add_sign_dimensions(f, [s.decode("ascii") for s in strings], header.n)
+    add_pose_dimension(f, header.n_poses)
+    add_dimension(f, "sign_byte", header.n_bytes, LONG_NAMES["sign_byte"])
 
-    def visit(name, obj):
-        import h5py
 
-        if isinstance(obj, h5py.Dataset) and "unit" not in obj.attrs:
-            obj.attrs["unit"] = "poses" if name in _POSE_COUNTS else "1"
-
-    f.visititems(visit)
+def _add_result_dimensions(res: h5py.Group, n_chunks: int, good, undecided) -> None:
+    """/result/chunk, and the bit tables attached to (pose, sign_byte)."""
+    add_dimension(res, "chunk", n_chunks, LONG_NAMES["result/chunk"])
+    attach_dimensions(good, ("pose", "sign_byte"))
+    attach_dimensions(undecided, ("pose", "sign_byte"))
 
 
 def create_map(out_path: str | os.PathLike, header: MapHeader) -> MapWriter:
     """Start a new map: create (overwrite) the work file ``OUT.partial``.
+
+    The work file appears only with its whole header: it is written as ``OUT.partial.tmp``,
+    closed and renamed to ``OUT.partial`` (atomic), then reopened for the chunks — an interrupt at
+    any moment leaves either no work file or one that ``--resume`` accepts.
 
     Parameters
     ----------
     out_path
         The final map file ``OUT``; it is written only by :meth:`MapWriter.finalize`.
     """
-    import h5py
-
     out_path = Path(out_path)
     work = partial_path(out_path)
+    header_tmp = tmp_path(work)
     try:
-        f = h5py.File(work, "w")
+        f = create_file(header_tmp)
+        try:
+            _write_work_header(f, header)
+        finally:
+            close_file(f)
+        publish(header_tmp, work)
+    except BaseException:
+        header_tmp.unlink(missing_ok=True)
+        raise
+    try:
+        f = create_file(work, "r+")
     except OSError as e:
-        raise ResultFileError(f"{work}: cannot create ({e})") from e
+        raise ResultFileError(f"{work}: cannot be reopened ({e})") from e
+    return MapWriter(out_path, header, f)
+
+
+def _write_work_header(f: h5py.File, header: MapHeader) -> None:
+    """The root attrs, grid and (empty) datasets of a new work file."""
     for key, value in _root_attrs(header).items():
         f.attrs[key] = value
     f.attrs["started"] = utc_now()
     f.attrs["finished"] = ""
     f.attrs["complete"] = False
-    _write_grid(f, header.axes)
+    write_grid(f, header.axes)
+    _add_map_dimensions(f, header)
     P, B = header.n_poses, header.n_bytes
     work_group = f.create_group("work")
     work_group.create_dataset("reachable", shape=(P,), dtype=bool, fillvalue=False)
     work_group.create_dataset("conditioning", shape=(P,), dtype=np.float64, fillvalue=0.0)
     work_group.create_dataset("singular", shape=(P,), dtype=bool, fillvalue=False)
+    for d in work_group.values():
+        attach_dimensions(d, ("pose",))
     res = f.create_group("result")
     row_chunk = (max(1, min(header.chunk_size, P)), B)
-    res.create_dataset("good", shape=(P, B), dtype=np.uint8, chunks=row_chunk, fillvalue=0)
-    res.create_dataset("undecided", shape=(P, B), dtype=np.uint8, chunks=row_chunk, fillvalue=0)
-    res.create_dataset("chunk_done", data=np.zeros(header.n_chunks, dtype=bool))
+    good = res.create_dataset("good", shape=(P, B), dtype=np.uint8, chunks=row_chunk, fillvalue=0)
+    undecided = res.create_dataset(
+        "undecided", shape=(P, B), dtype=np.uint8, chunks=row_chunk, fillvalue=0
+    )
+    _add_result_dimensions(res, header.n_chunks, good, undecided)
+    done = res.create_dataset("chunk_done", data=np.zeros(header.n_chunks, dtype=bool))
+    attach_dimensions(done, ("chunk",))
     if header.capacity is not None:
-        from rpmap.storage_capacity import create_capacity_group
-
         create_capacity_group(f, P, header.n_signs, header.capacity)
-    f.flush()
-    return MapWriter(out_path, header, f)
 
 
 def _header_from_attrs(f, where: str) -> MapHeader:
@@ -818,11 +908,16 @@ def _header_from_attrs(f, where: str) -> MapHeader:
             n=int(a["n"]),
             m=int(a["m"]),
             chunk_size=int(a["chunk_size"]),
-            axes=_read_grid(f, where),
+            axes=read_grid(f, where),
             command=attr_text(a["command"]),
             rpmap_version=attr_text(a["rpmap_version"]),
             capacity=json.loads(attr_text(a["capacity"]))
             if attr_text(a.get("capacity", ""))
+            else None,
+            # work files of an rpmap that did not store it: unknown, never resumed by either
+            kernels=attr_text(a.get("kernels", "unknown")),
+            fixed_signs=np.asarray(a["fixed_signs"], dtype=np.int8)
+            if "fixed_signs" in a
             else None,
         )
     except (KeyError, ValueError, TypeError) as e:
@@ -834,6 +929,8 @@ def _header_differences(a: MapHeader, b: MapHeader) -> list[str]:
     for key in ("robot_yaml", "engine", "solver", "n", "m", "chunk_size"):
         if getattr(a, key) != getattr(b, key):
             diffs.append(key)
+    if a.kernels != b.kernels:
+        diffs.append(f"code ({a.kernels} kernels, now {b.kernels}; --numpy)")
     if json.dumps(a.tolerances, sort_keys=True) != json.dumps(b.tolerances, sort_keys=True):
         diffs.append("tolerances")
     if json.dumps(a.capacity, sort_keys=True) != json.dumps(b.capacity, sort_keys=True):
@@ -866,8 +963,6 @@ def same_axes(a: Sequence[MapAxis], b: Sequence[MapAxis]) -> bool:
 
 def peek_work_file(out_path: str | os.PathLike) -> MapHeader | None:
     """The definition stored in ``OUT.partial``, or None when there is no readable work file."""
-    import h5py
-
     work = partial_path(out_path)
     if not work.exists():
         return None
@@ -887,15 +982,13 @@ def resume_map(out_path: str | os.PathLike, header: MapHeader) -> MapWriter:
         If there is no work file, it is damaged or foreign, or it was made for another robot
         description, grid, engine, solver, tolerances, bounds, threshold or chunk size.
     """
-    import h5py
-
     out_path = Path(out_path)
     work = partial_path(out_path)
     if not work.exists():
         hint = f" ({out_path} exists and is complete)" if out_path.exists() else ""
         raise ResultFileError(f"{work}: nothing to resume{hint}; run without --resume")
     try:
-        f = h5py.File(work, "r+")
+        f = create_file(work, "r+")
     except OSError as e:
         raise ResultFileError(
             f"{work}: damaged work file ({e}); delete it and run without --resume"
@@ -916,7 +1009,7 @@ def resume_map(out_path: str | os.PathLike, header: MapHeader) -> MapWriter:
             if key not in f:
                 raise ResultFileError(f"{work}: damaged work file (no {key})")
     except Exception:
-        f.close()
+        close_file(f, check=False)
         raise
     # the caller's header (not the one read back): its grid values are the exact ones
     return MapWriter(out_path, header, f)
@@ -967,6 +1060,8 @@ class MapFile:
     # the per-pose arrays are read on first use: a summary of a 10⁶-pose map needs none of their
     # 74 MB (bit tables 64 MB, pose arrays 10 MB)
     _lazy: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    #: The whole file's bytes when the map is held in memory (``map_areas`` without a path).
+    data: bytes | None = field(default=None, repr=False)
 
     @property
     def n_signs(self) -> int:
@@ -974,15 +1069,15 @@ class MapFile:
 
     def _dataset(self, name: str, dtype: Any, want: tuple[int, ...]) -> np.ndarray:
         if name not in self._lazy:
-            import h5py
-
             try:
-                with h5py.File(self.path, "r") as f:
+                with open_stored(self.path, self.data) as f:
                     data = np.asarray(f[name][()], dtype=dtype)
             except (OSError, KeyError) as e:
-                raise ResultFileError(f"{self.path}: cannot read {name} ({e})") from e
+                raise damaged(self.path, f"map file: cannot read {name}", e) from e
             if data.shape != want:
-                raise ResultFileError(f"{self.path}: {name} has shape {data.shape}, expected {want}")
+                raise ResultFileError(
+                    f"{self.path}: {name} has shape {data.shape}, expected {want}"
+                )
             self._lazy[name] = data
         return self._lazy[name]
 
@@ -1030,26 +1125,23 @@ class MapFile:
 
     def labels(self, k: int) -> np.ndarray:
         """Shape (*shape) int32: area ids of sign vector k (0 outside; all 0 if never good)."""
-        import h5py
-
         if not 0 <= int(k) < self.n_signs:
             raise IndexError(f"sign index {k} out of range [0, {self.n_signs})")
         rows = np.flatnonzero(self.area_signs == int(k))
         if rows.size == 0:
             return np.zeros(self.shape, dtype=np.int32)
         try:
-            with h5py.File(self.path, "r") as f:
+            with open_stored(self.path, self.data) as f:
                 return np.asarray(f["areas/labels"][int(rows[0])], dtype=np.int32)
         except (OSError, KeyError) as e:
-            raise ResultFileError(f"{self.path}: cannot read labels ({e})") from e
+            raise damaged(self.path, "map file: cannot read labels", e) from e
 
     def area_table(self) -> dict[str, np.ndarray]:
         """Parallel arrays sign_index, area_id, size, share (one entry per area)."""
-        import h5py
-
         try:
-            with h5py.File(self.path, "r") as f:
-                return {k: np.asarray(f["areas/table"][k][()]) for k in f["areas/table"]}
+            with open_stored(self.path, self.data) as f:
+                table = f["areas/table"]
+                return {k: np.asarray(d[()]) for k, d in table.items() if not d.is_scale}
         except (OSError, KeyError) as e:
             raise ResultFileError(f"{self.path}: cannot read the area table ({e})") from e
 
@@ -1058,59 +1150,128 @@ class MapFile:
         mesh = np.meshgrid(*[v for _, v, _ in self.axes], indexing="ij")
         return np.stack([g.reshape(-1) for g in mesh], axis=1)
 
+    def xarray_bytes(self) -> int:
+        """Memory of :meth:`to_xarray`'s arrays in bytes (bits unpacked to one byte each)."""
+        P, S = math.prod(self.shape), self.n_signs
+        return P * (2 * S + 10) + 4 * P * int(self.area_signs.size) + 64 * S
 
-def read_map(path: str | os.PathLike) -> MapFile:
-    """Read a complete map file.
+    def to_xarray(self, max_bytes: int = XARRAY_MAX_BYTES) -> Any:
+        """The map as an ``xarray.Dataset`` with named dimensions (the grid axes in file units,
+        ``sign``, ``drive``, ``labelled_sign``, ``area``), coordinates and ``units`` attrs.
+
+        ``good`` and ``undecided`` are the bit tables unpacked to bool (*grid, sign);
+        ``labels`` (labelled_sign, *grid) the area ids of the sign vectors with a good pose;
+        the summary per sign vector; the area table along ``area``; the root attrs as attrs.
+        Works on files of every format version.
+
+        Raises
+        ------
+        RpmapError
+            xarray is not installed (``pip install "rpmap[xarray]"``).
+        ResultFileError
+            The arrays would take more than ``max_bytes`` (:meth:`xarray_bytes`).
+        """
+        xr = require_xarray()
+        check_xarray_size(self.path, self.xarray_bytes(), max_bytes)
+        grid = tuple(name for name, _, _ in self.axes)
+        S = self.n_signs
+
+        def unpacked(packed: np.ndarray) -> np.ndarray:
+            bits = np.unpackbits(packed, axis=-1, bitorder="little")[:, :S]
+            return bits.astype(bool).reshape(*self.shape, S)
+
+        def var(dims, values, path: str, unit: str = "1"):
+            return (dims, values, variable_attrs(unit, LONG_NAMES[path]))
+
+        coords: dict[str, XarrayVariable] = {
+            name: (name, values, variable_attrs(unit, f"grid axis {name}"))
+            for name, values, unit in self.axes
+        }
+        coords["sign"] = ("sign", list(self.sign_strings), variable_attrs("1", "sign vector"))
+        coords["drive"] = (
+            "drive",
+            np.arange(1, self.n + 1, dtype=np.int32),
+            variable_attrs("1", "drive number (leg order)"),
+        )
+        coords["labelled_sign"] = (
+            "labelled_sign",
+            [self.sign_strings[int(k)] for k in self.area_signs],
+            variable_attrs("1", LONG_NAMES["areas/labelled_sign"]),
+        )
+        coords["sign_index"] = var("labelled_sign", self.area_signs, "areas/sign_index")
+        try:
+            with open_stored(self.path, self.data) as f:
+                labels = np.asarray(f["areas/labels"][()], dtype=np.int32)
+        except (OSError, KeyError) as e:
+            raise ResultFileError(f"{self.path}: cannot read labels ({e})") from e
+        table = self.area_table()
+        data = {
+            "reachable": var(grid, self.reachable, "poses/reachable"),
+            "singular": var(grid, self.singular, "poses/singular"),
+            "conditioning": var(grid, self.conditioning, "poses/conditioning"),
+            "good": var((*grid, "sign"), unpacked(self.good_bits), "result/good"),
+            "undecided": var((*grid, "sign"), unpacked(self.undecided_bits), "result/undecided"),
+            "sign_matrix": var(("sign", "drive"), self.sign_matrix, "signs/matrix"),
+            "labels": var(("labelled_sign", *grid), labels, "areas/labels"),
+            "coverage": var("sign", self.coverage, "summary/coverage"),
+            "n_areas": var("sign", self.n_areas, "summary/n_areas"),
+            "undecided_count": var("sign", self.undecided, "summary/undecided"),
+            "rank": var("sign", self.rank, "summary/rank"),
+            "good_count": var("sign", self.good_count, "summary/good_count"),
+            "largest_share": var("sign", self.largest_share, "summary/largest_share"),
+        }
+        for name, column in table.items():
+            data[f"area_{name}"] = var("area", column, f"areas/table/{name}")
+        data["good"][2]["long_name"] = "the sign vector is good at the pose"
+        data["undecided"][2]["long_name"] = "the test of the sign vector was undecided"
+        attrs = {key: value for key, value in self.attrs.items() if not isinstance(value, bool)}
+        attrs.update({k: int(v) for k, v in self.attrs.items() if isinstance(v, bool)})
+        attrs["Conventions"] = CONVENTIONS
+        return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def read_map(path: str | os.PathLike, *, in_memory: bool = False) -> MapFile:
+    """Read a complete map file (``in_memory``: and all its bytes, so that the map stays readable
+    after the file is removed; its ``path`` is then :func:`rpmap.io.base.memory_path`).
 
     Raises
     ------
     ResultFileError
-        If the file is missing, not HDF5, truncated, foreign (another format or version), damaged
-        or incomplete (an interrupted run).
+        If the file is refused by :func:`rpmap.io.base.open_result` (missing, not HDF5,
+        truncated, foreign, a work file, incomplete, newer) or damaged.
     """
-    import h5py
-
     path = Path(path)
-    if not path.exists():
-        if partial_path(path).exists():
-            raise ResultFileError(
-                f"{path} was not completed (interrupted run?); rerun with --resume"
-            )
-        raise ResultFileError(f"{path}: no such file")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        raise ResultFileError(f"{path}: not a readable HDF5 file (truncated?): {e}") from e
+    f = open_result(path, "areas")
     try:
         with f:
-            fmt = attr_text(f.attrs.get("format", ""))
-            if fmt != FORMAT:
-                raise ResultFileError(f"{path}: not an rpmap areas map (format {fmt!r})")
-            version = int(f.attrs.get("format_version", -1))
-            if version != FORMAT_VERSION:
-                raise ResultFileError(
-                    f"{path}: format_version {version}, this rpmap reads {FORMAT_VERSION}"
-                )
-            if not bool(f.attrs.get("complete", False)):
-                raise ResultFileError(
-                    f"{path} was not completed (interrupted run?); rerun with --resume"
-                )
-            axes_m = _read_grid(f, str(path))
+            axes_m = read_grid(f, str(path))
             shape = grid_shape(axes_m)
             n, m = int(f.attrs["n"]), int(f.attrs["m"])
             S = 2**n
             B = -(-S // 8)
             P = math.prod(shape)
-            for name, have, want in (
-                ("poses/reachable", f["poses/reachable"].shape, shape),  # pose data: read when
-                ("poses/singular", f["poses/singular"].shape, shape),  # first used
-                ("poses/conditioning", f["poses/conditioning"].shape, shape),
-                ("result/good", f["result/good"].shape, (P, B)),  # read when first used
-                ("result/undecided", f["result/undecided"].shape, (P, B)),
+            if not 1 <= n <= MAX_STORED_DRIVES or m < 1:
+                raise ResultFileError(f"{path}: n = {n}, m = {m} drives and coordinates")
+            n_areas_stored = int(np.prod(f["areas/sign_index"].shape[:1]))
+            for name, kinds, want in (
+                ("poses/reachable", "b", shape),  # pose data: read when first used
+                ("poses/singular", "b", shape),
+                ("poses/conditioning", "f", shape),
+                ("result/good", "u", (P, B)),  # read when first used
+                ("result/undecided", "u", (P, B)),
+                ("areas/labels", "iu", (n_areas_stored, *shape)),
+                ("areas/sign_index", "iu", (n_areas_stored,)),
+                ("signs/matrix", "iu", (S, n)),
             ):
-                if tuple(have) != want:
-                    raise ResultFileError(f"{path}: {name} has shape {have}, expected {want}")
+                _check_dataset(f, path, name, kinds, want)
             strings = tuple(attr_text(s) for s in f["signs/strings"][()])
+            matrix = np.asarray(f["signs/matrix"][()], dtype=np.int8)
+            canonical = tuple(sign_string(k, n) for k in range(S))
+            if not np.array_equal(matrix, sign_matrix(n)) or strings != canonical:
+                raise ResultFileError(
+                    f"{path}: the sign strings or the sign matrix are not those of n = {n} drives "
+                    f"({INDEX_RULE}); a forged or damaged file"
+                )
             summ = f["summary"]
             if "n_reachable" in summ.attrs:
                 n_reachable = int(summ.attrs["n_reachable"])
@@ -1118,7 +1279,7 @@ def read_map(path: str | os.PathLike) -> MapFile:
             else:  # maps written before the counts were stored
                 n_reachable = int(np.count_nonzero(f["poses/reachable"][()]))
                 n_singular = int(np.count_nonzero(f["poses/singular"][()]))
-            attrs = {k: _plain(v) for k, v in f.attrs.items()}
+            attrs = plain_attrs(f)
             mf = MapFile(
                 path=path,
                 axes=tuple((a.name, a.file_values, a.unit) for a in axes_m),
@@ -1127,7 +1288,7 @@ def read_map(path: str | os.PathLike) -> MapFile:
                 n=n,
                 m=m,
                 sign_strings=strings,
-                sign_matrix=np.asarray(f["signs/matrix"][()], dtype=np.int8),
+                sign_matrix=matrix,
                 coverage=np.asarray(summ["coverage"][()], dtype=float),
                 n_areas=np.asarray(summ["n_areas"][()], dtype=np.int64),
                 undecided=np.asarray(summ["undecided"][()], dtype=np.int64),
@@ -1141,25 +1302,61 @@ def read_map(path: str | os.PathLike) -> MapFile:
                 robot_yaml=attr_text(f.attrs["robot_yaml"]),
                 area_signs=np.asarray(f["areas/sign_index"][()], dtype=np.int64),
             )
-            if len(strings) != S or mf.coverage.shape != (S,):
+            if len(strings) != S or any(
+                getattr(mf, k).shape != (S,)
+                for k in ("coverage", "n_areas", "undecided", "rank", "good_count", "largest_share")
+            ):
                 raise ResultFileError(f"{path}: sign tables do not match n = {n}")
-            return mf
+            if np.any((mf.area_signs < 0) | (mf.area_signs >= S)):
+                raise ResultFileError(f"{path}: areas/sign_index outside 0 … {S - 1}")
     except ResultFileError:
         raise
-    except (KeyError, ValueError, TypeError, OSError) as e:
-        raise ResultFileError(f"{path}: damaged or truncated map file ({e})") from e
+    except READ_ERRORS as e:
+        raise damaged(path, "or truncated map file", e) from e
+    if in_memory:
+        mf.data = path.read_bytes()
+        mf.path = memory_path(path)
+    return mf
 
 
-def _plain(value: Any) -> Any:
-    if isinstance(value, bytes):
-        return value.decode("utf-8")
-    if isinstance(value, np.ndarray):
-        if value.dtype.kind in ("O", "S"):
-            return tuple(attr_text(v) for v in value)
-        return value.copy()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
+#: More drives than any map holds (2**n sign vectors per pose): a larger ``n`` is a forged file.
+MAX_STORED_DRIVES = 32
+
+
+def _check_dataset(f: h5py.File, path: Path, name: str, kinds: str, want: tuple[int, ...]) -> None:
+    """``f[name]`` must be a dataset of a numpy kind in ``kinds`` ("b" bool, "u"/"i" integer,
+    "f" float) and shape ``want``; ResultFileError naming it otherwise."""
+    d = f[name]
+    if not isinstance(d, h5py.Dataset):
+        raise ResultFileError(f"{path}: {name} is not a dataset")
+    if d.dtype.kind not in kinds:
+        raise ResultFileError(f"{path}: {name} has type {d.dtype}, expected {_KIND_NAMES[kinds]}")
+    if tuple(d.shape) != tuple(want):
+        raise ResultFileError(f"{path}: {name} has shape {d.shape}, expected {tuple(want)}")
+
+
+_KIND_NAMES = {"b": "bool", "u": "uint8", "f": "float", "iu": "integers"}
+
+
+def export_netcdf(map_path: str | os.PathLike, out_path: str | os.PathLike) -> Path:
+    """Write the map ``map_path`` as a netCDF-4 file ``out_path`` (:meth:`MapFile.to_xarray`,
+    bits unpacked; through xarray and h5netcdf, built in memory), atomically (``OUT.partial``,
+    then renamed; :func:`rpmap.outputfile.atomic_output`).
+
+    Raises
+    ------
+    RpmapError
+        xarray is not installed; ResultFileError: the map is refused, too large for memory or
+        cannot be encoded; OutputFileError: the output cannot be written.
+    """
+    ds = read_map(map_path).to_xarray()
+    try:  # built in memory: HDF5 itself never writes to disk (see write_result)
+        image = ds.to_netcdf(engine="h5netcdf")
+    except (OSError, ValueError) as e:
+        raise ResultFileError(f"{out_path}: cannot be written: {e}") from e
+    with atomic_output(out_path, "wb", work=partial_path(out_path)) as fh:
+        fh.write(image)
+    return Path(out_path)
 
 
 def map_axes(mf: MapFile) -> tuple[MapAxis, ...]:
@@ -1178,16 +1375,19 @@ def map_axes(mf: MapFile) -> tuple[MapAxis, ...]:
 __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
+    "VOLATILE_ATTRS",
     "ChunkResult",
     "MapFile",
     "MapHeader",
     "MapWriter",
     "create_map",
     "estimate_output_bytes",
+    "export_netcdf",
     "map_axes",
     "partial_path",
     "peek_work_file",
     "read_map",
     "resume_map",
     "same_axes",
+    "slab_rows",
 ]

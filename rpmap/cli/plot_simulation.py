@@ -1,0 +1,26 @@
+"""``rpmap plot simulation``: an ``rpmap simulate`` result file."""
+
+from __future__ import annotations
+
+import click
+
+
+@click.command()
+@click.argument("result_file", metavar="RESULT.h5", type=click.Path(dir_okay=False))
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    type=click.Path(dir_okay=False),
+    help="Figure file (.png, .svg, .pdf).",
+)
+def simulation(result_file: str, output: str) -> None:
+    """Tracking error, then per drive the torques commanded and transmitted, with the intervals
+    without gear contact shaded."""
+    from rpmap.io.simulation import read_simulation_file
+    from rpmap.outputfile import check_outputs
+    from rpmap.plotting.simulation import plot_simulation
+
+    check_outputs({"RESULT.h5": result_file}, {"-o": output})
+    path = plot_simulation(read_simulation_file(result_file), output)
+    click.echo(f"written: {path}")

@@ -1,0 +1,476 @@
+"""Attacks on the output side (issue 15): outputs that are inputs, failing writes, damaged or
+forged HDF5 files, early interrupts and the resume identity.
+
+Every CLI case runs under a time limit, must give one line ``rpmap: error: …`` with exit 2 (or exit
+0), no traceback, and must leave every input file byte for byte as it was (the helpers of
+tests/test_attacks_inputs.py).
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import rpmap.io.areas as io_areas
+from rpmap.cli import main
+from rpmap.errors import ResultFileError
+from rpmap.io.areas import partial_path, read_map
+from tests.test_attacks_inputs import assert_one_line_error, run, time_limit
+
+ROOT = Path(__file__).resolve().parents[1]
+PLANAR_3RR = ROOT / "robots" / "planar_3rr.yaml"
+CIRCLE_3RR = ROOT / "configs" / "circle_3rr.yaml"
+STORED_MAP = ROOT / "tests" / "maps" / "planar_3rr.areas.h5"
+#: A small grid of planar_3rr (coordinates x, y): 63 poses, a map in well under a second.
+SMALL_GRID = ["--grid", "x=-0.1:0.1:9", "--grid", "y=-0.1:0.1:7"]
+SUBPROCESS_SECONDS = 60
+
+
+@pytest.fixture
+def inputs(tmp_path):
+    """Copies of a robot, a cycle and a stored map in a temporary directory."""
+    paths = {
+        "robot": tmp_path / "R.yaml",
+        "cycle": tmp_path / "C.yaml",
+        "map": tmp_path / "M.h5",
+    }
+    shutil.copy(PLANAR_3RR, paths["robot"])
+    shutil.copy(CIRCLE_3RR, paths["cycle"])
+    shutil.copy(STORED_MAP, paths["map"])
+    return paths
+
+
+def files_in(folder: Path) -> set[str]:
+    return {p.name for p in folder.iterdir()}
+
+
+# ---------------------------------------------------------------------------------------------
+# class 1: an output that is an input
+
+
+def _same_file_cases(p):
+    link = p["robot"].parent / "link.yaml"
+    os.link(p["robot"], link)
+    r, c, m = p["robot"], p["cycle"], p["map"]
+    return [
+        (["areas", r, "-o", r, "-q"], "-o is the input ROBOT_FILE"),
+        (["areas", r, "-o", link, "-q"], "-o is the input ROBOT_FILE"),  # a hard link
+        (["export", m, "-o", m], "-o is the input MAP_FILE"),
+        (["capacity", r, "-o", r, "-q"], "-o is the input ROBOT.yaml"),
+        (["trajectory", r, c, "--t-min", "0.02", "--csv", c, "-q"], "--csv is the input CYCLE"),
+        (["trajectory", r, c, "-o", c, "-q"], "-o is the input CYCLE.yaml"),
+        (["trajectory", r, c, "--areas", m, "-o", m, "-q"], "-o is the input --areas"),
+        (["trajectory", r, c, "-o", "X", "--csv", "X", "-q"], "-o and --csv are the same file"),
+        (["stiffness", "control", r, "--task", "isotropic", "-o", r], "-o is the input ROBOT"),
+        (["robot", "draw", r, "-o", link], "-o is the input ROBOT.yaml"),
+        (["plot", "coverage", m, "-o", m], "-o is the input MAP.h5"),
+        (["simulate", r, c, "--csv", c], "--csv is the input CYCLE.yaml"),
+        (["simulate", r, c, "-o", "X", "--csv", "X"], "-o and --csv are the same file"),
+        (["plot", "simulation", m, "-o", m], "-o is the input RESULT.h5"),
+    ]
+
+
+def test_no_command_writes_over_its_input(inputs):
+    folder = inputs["robot"].parent
+    for args, message in _same_file_cases(inputs):
+        before = files_in(folder)
+        result = run(args, list(inputs.values()))
+        assert_one_line_error(result, message, "nothing was written")
+        assert files_in(folder) == before, args  # no output, no work file
+
+
+def test_dash_is_stdout_never_a_file_of_that_name(inputs, monkeypatch):
+    """``-o -`` / ``--csv -`` write to stdout: a file named ``-`` (here even the input cycle) is
+    neither refused as the same file nor written."""
+    folder = inputs["robot"].parent
+    monkeypatch.chdir(folder)
+    dash = folder / "-"
+    shutil.copy(inputs["cycle"], dash)
+    before = dash.read_bytes()
+    runner = CliRunner()
+    result = runner.invoke(main, ["export", str(inputs["map"]), "-o", "-"])
+    assert result.exit_code == 0, result.output
+    assert result.stdout.startswith("x,y,")
+    args = ["trajectory", str(inputs["robot"]), "./-", "--t-min", "0.02", "-o", "T.h5"]
+    result = runner.invoke(main, [*args, "--csv", "-", "-q"])
+    assert result.exit_code == 0, result.output
+    assert result.stdout.startswith("t,")
+    assert dash.read_bytes() == before
+    assert files_in(folder) == {"R.yaml", "C.yaml", "M.h5", "-", "T.h5"}
+
+
+# ---------------------------------------------------------------------------------------------
+# class 3: write errors, atomic writers
+
+
+def test_writes_to_unwritable_places_are_one_line(inputs, tmp_path):
+    r, c, m = inputs["robot"], inputs["cycle"], inputs["map"]
+    missing = tmp_path / "no" / "such" / "dir"
+    full_png = tmp_path / "full.png"
+    full_png.symlink_to("/dev/full")  # a full disk
+    t = tmp_path / "t.h5"
+    cases = [
+        (["export", m, "-o", missing / "m.csv"], missing / "m.csv"),
+        (["export", m, "-o", "/dev/full"], "/dev/full"),
+        (["robot", "draw", r, "-o", missing / "r.png"], missing / "r.png"),
+        (["plot", "coverage", m, "-o", full_png], full_png),
+        (["plot", "coverage", m, "-o", missing / "c.png"], missing / "c.png"),
+        (["trajectory", r, c, "--t-min", "0.02", "-o", missing / "t.h5", "-q"], missing / "t.h5"),
+        (["trajectory", r, c, "--t-min", "0.02", "-o", t, "--csv", "/dev/full", "-q"], "/dev/full"),
+        (["areas", r, *SMALL_GRID, "-j", "1", "-q", "-o", missing / "a.h5"], missing / "a.h5"),
+    ]
+    for args, target in cases:
+        result = run(args, list(inputs.values()))
+        line = assert_one_line_error(result, f"{target}", "cannot be written")
+        assert "No such file" in line or "No space left" in line, line
+    assert os.path.realpath(full_png) == "/dev/full"  # written in place, never replaced
+    assert not list(tmp_path.rglob("*.tmp")) and not list(tmp_path.rglob("*.partial"))
+
+
+def _limited(seconds_limit_bytes: int):
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (seconds_limit_bytes, seconds_limit_bytes))
+
+    return limit
+
+
+def rpmap_subprocess(args, cwd, limit_bytes=None, **kwargs):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run(
+        [sys.executable, "-m", "rpmap", *map(str, args)],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=SUBPROCESS_SECONDS,
+        preexec_fn=None if limit_bytes is None else _limited(limit_bytes),
+        **kwargs,
+    )
+
+
+def test_a_file_size_limit_is_one_line_and_leaves_the_previous_files(inputs, tmp_path):
+    """``ulimit -f``: trajectory (HDF5 and CSV) and export give one line, the previous outputs stay
+    as they were, no temporary file is left; areas is refused before it starts (HDF5 crashes the
+    process when its own writes fail)."""
+    r, c, m = inputs["robot"], inputs["cycle"], inputs["map"]
+    (tmp_path / "t.h5").write_bytes(b"previous result")
+    (tmp_path / "m.csv").write_text("previous csv")
+    before = files_in(tmp_path)
+    for args, path in [
+        (["trajectory", r, c, "--t-min", "0.02", "-o", "t.h5", "-q"], "t.h5"),
+        (["export", m, "-o", "m.csv"], "m.csv"),
+        (["areas", r, "-j", "1", "-q", "-o", "a.h5"], "a.h5"),
+    ]:
+        result = rpmap_subprocess(args, tmp_path, limit_bytes=4096)
+        lines = result.stderr.splitlines()
+        assert result.returncode == 2 and len(lines) == 1, (args, result.returncode, result.stderr)
+        assert lines[0].startswith(f"rpmap: error: {path}: "), lines
+        assert "File too large" in lines[0] or "file-size limit" in lines[0], lines
+        assert result.stdout == ""  # trajectory does not print a result it then loses
+    assert files_in(tmp_path) == before
+    assert (tmp_path / "t.h5").read_bytes() == b"previous result"
+    assert (tmp_path / "m.csv").read_text() == "previous csv"
+
+
+def test_a_disk_filling_during_a_map_is_one_line_then_resume(tmp_path, monkeypatch):
+    """ENOSPC in the middle of ``areas`` (after the first chunks): one line naming the work file,
+    exit 2, no crash (HDF5 never sees the failed write); with space again, ``--resume`` gives
+    the map of an uninterrupted run."""
+    import errno
+
+    from rpmap.outputfile import GuardedFile
+
+    robot_file = tmp_path / "R.yaml"
+    shutil.copy(PLANAR_3RR, robot_file)
+    args = ["areas", robot_file, *SMALL_GRID, "--chunk-size", "8", "-j", "1", "-q"]
+    assert run([*args, "-o", tmp_path / "ref.h5"], [robot_file]).exit_code == 0
+    real_write = GuardedFile.write
+    # the disk fills 8000 bytes into the chunks (the header, written as OUT.partial.tmp, is
+    # not counted: its size changes with the file layout)
+    budget = {"bytes": 8_000}
+
+    def filling_write(self, data):
+        if not str(self.path).endswith(".tmp"):
+            budget["bytes"] -= memoryview(data).nbytes
+        if budget["bytes"] < 0 and self.error is None:
+            self.error = OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real_write(self, data)
+
+    out = tmp_path / "m.h5"
+    with monkeypatch.context() as patch:
+        patch.setattr(GuardedFile, "write", filling_write)
+        result = run([*args, "-o", out], [robot_file])
+    assert_one_line_error(result, f"{out}.partial: cannot be written: No space left on device")
+    assert not out.exists() and partial_path(out).exists()
+    result = run([*args, "-o", out, "--resume"], [robot_file])
+    assert result.exit_code == 0, result.output
+    got, expected = read_map(out), read_map(tmp_path / "ref.h5")
+    for what in ("good_bits", "undecided_bits", "reachable", "singular", "conditioning"):
+        assert np.array_equal(getattr(got, what), getattr(expected, what)), what
+
+
+def test_export_is_atomic(inputs, tmp_path, monkeypatch):
+    """A write failing half-way leaves the previous CSV as it was and no temporary file."""
+    out = tmp_path / "m.csv"
+    out.write_text("previous csv")
+    real = io_areas.MapFile.poses_file_units
+
+    def poses_then_fail(self):
+        poses = real(self)
+        return np.concatenate([poses, np.full((1, poses.shape[1]), np.nan)])  # one row too many
+
+    monkeypatch.setattr(io_areas.MapFile, "poses_file_units", poses_then_fail)
+    with time_limit(20):
+        result = CliRunner().invoke(main, ["export", str(inputs["map"]), "-o", str(out)])
+    assert isinstance(result.exception, IndexError)  # after some rows were written
+    assert out.read_text() == "previous csv"
+    assert files_in(tmp_path) == {"m.csv", *(p.name for p in inputs.values())}
+
+
+# ---------------------------------------------------------------------------------------------
+# class 7: damaged or forged HDF5
+
+
+def _forge(path: Path, how: str) -> None:
+    with h5py.File(path, "r+") as f:
+        if how == "soft-link loop":
+            del f["grid/x"]
+            f["grid/x"] = h5py.SoftLink("/grid/x")
+        elif how == "external link":
+            del f["summary/coverage"]
+            f["summary/coverage"] = h5py.ExternalLink("/etc/passwd", "/x")
+        elif how == "self link":
+            f["summary/self"] = h5py.SoftLink("/summary")
+        elif how == "string bit table":
+            shape = f["result/good"].shape
+            del f["result/good"]
+            f.create_dataset("result/good", data=np.full(shape, "ff", dtype="S2"))
+        elif how == "wrong-shape labels":
+            labels = f["areas/labels"][()]
+            del f["areas/labels"]
+            f.create_dataset("areas/labels", data=labels[:, :-1])
+        elif how == "NaN grid":
+            f["grid/x"][2] = np.nan
+        elif how == "complete 'false'":
+            f.attrs["complete"] = "false"
+        elif how == "complete 1":
+            f.attrs["complete"] = 1
+        elif how == "reversed sign strings":
+            strings = f["signs/strings"][()]
+            del f["signs/strings"]
+            f.create_dataset("signs/strings", data=strings[::-1])
+
+
+FORGERIES = {
+    "soft-link loop": "soft link",
+    "external link": "link to another file",
+    "self link": "soft link",
+    "string bit table": "result/good has type |S2, expected uint8",
+    "wrong-shape labels": "areas/labels has shape",
+    "NaN grid": "grid axis x must be a non-empty list of finite numbers",
+    "complete 'false'": "was not completed",
+    "complete 1": "was not completed",
+    "reversed sign strings": "sign strings or the sign matrix are not those of n = 3",
+}
+
+
+@pytest.mark.parametrize("how", list(FORGERIES))
+def test_forged_maps_are_one_line(inputs, how):
+    m = inputs["map"]
+    _forge(m, how)
+    for args in (["export", m, "-o", "-"], ["plot", "coverage", m, "-o", m.with_suffix(".png")]):
+        result = run(args, [m])
+        assert_one_line_error(result, str(m), FORGERIES[how])
+    with pytest.raises(ResultFileError, match=FORGERIES[how].replace("|", r"\|")):
+        read_map(m)
+
+
+def test_a_forged_trajectory_file_is_one_line(inputs, tmp_path):
+    t = tmp_path / "t.h5"
+    args = ["trajectory", inputs["robot"], inputs["cycle"], "--t-min", "0.02", "-q", "-o", t]
+    assert run(args, [inputs["robot"], inputs["cycle"]]).exit_code == 0
+    with h5py.File(t, "r+") as f:
+        rows = f["T_a"].shape[0]
+        del f["T_a"]
+        f.create_dataset("T_a", data=np.full((rows, 3), "1.0", dtype="S3")).attrs["unit"] = "N m"
+    result = run(["plot", "trajectory", t, "-o", tmp_path / "t.png"], [t])
+    assert_one_line_error(result, f"{t}: T_a has type |S3")
+
+
+def _flip_bytes(path: Path, dataset: str, count: int = 200) -> None:
+    """Invert ``count`` bytes in the middle of the stored data of ``dataset``."""
+    with h5py.File(path, "r") as f:
+        ds = f[dataset]
+        if ds.chunks:
+            info = ds.id.get_chunk_info(0)
+            offset, size = info.byte_offset, info.size
+        else:
+            offset, size = ds.id.get_offset(), ds.id.get_storage_size()
+    count = min(count, size // 2)
+    start = offset + (size - count) // 2
+    with open(path, "r+b") as fh:
+        fh.seek(start)
+        data = bytearray(fh.read(count))
+        fh.seek(start)
+        fh.write(bytes(b ^ 0xFF for b in data))
+
+
+@pytest.fixture(scope="module")
+def fresh_map(tmp_path_factory):
+    """A planar_3rr map made now (with checksums): small grid."""
+    folder = tmp_path_factory.mktemp("fresh")
+    out = folder / "fresh.areas.h5"
+    result = run(["areas", PLANAR_3RR, *SMALL_GRID, "-j", "1", "-q", "-o", out], [PLANAR_3RR])
+    assert result.exit_code == 0, result.output
+    return out
+
+
+@pytest.mark.parametrize(
+    ("dataset", "why"),
+    [("summary/coverage", "checksum"), ("grid/y", "checksum"), ("result/good", "zlib checksum")],
+)
+def test_flipped_bytes_in_a_dataset_are_found(fresh_map, tmp_path, dataset, why):
+    with h5py.File(fresh_map, "r") as f:
+        assert f["summary/coverage"].fletcher32 and f["poses/reachable"].fletcher32
+    m = tmp_path / "m.h5"
+    shutil.copy(fresh_map, m)
+    _flip_bytes(m, dataset)
+    result = run(["export", m, "-o", os.devnull], [m])
+    assert_one_line_error(result, f"{m}: dataset {dataset} is damaged ({why})")
+
+
+def test_checksums_do_not_change_the_values(fresh_map, tmp_path):
+    """The same map with and without Fletcher32 (the stored maps have none): equal datasets."""
+    plain = tmp_path / "plain.h5"
+    with h5py.File(fresh_map, "r") as src, h5py.File(plain, "w") as dst:
+        for key, value in src.attrs.items():
+            dst.attrs[key] = value
+
+        def copy(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                dst.create_dataset(name, data=obj[()])
+            else:
+                dst.require_group(name)
+            for key, value in obj.attrs.items():
+                dst[name].attrs[key] = value
+
+        src.visititems(copy)
+        assert not dst["summary/coverage"].fletcher32
+    a, b = read_map(fresh_map), read_map(plain)
+    for what in ("good_bits", "undecided_bits", "reachable", "singular", "conditioning", "coverage"):
+        assert np.array_equal(getattr(a, what), getattr(b, what)), what
+
+
+# ---------------------------------------------------------------------------------------------
+# class 8: Ctrl-C in the first milliseconds
+
+
+def test_an_interrupt_while_the_header_is_written_leaves_a_resumable_file_or_none(
+    tmp_path, monkeypatch
+):
+    out = tmp_path / "m.h5"
+    robot_file = tmp_path / "R.yaml"
+    shutil.copy(PLANAR_3RR, robot_file)
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(io_areas, "write_grid", interrupted)  # half-way through the header
+    result = run(["areas", robot_file, *SMALL_GRID, "-j", "1", "-q", "-o", out], [robot_file])
+    assert result.exit_code == 130
+    assert "nothing written" in result.output
+    assert files_in(tmp_path) == {"R.yaml"}  # no work file, no half-written header
+
+
+def test_an_interrupt_is_never_swallowed(tmp_path, monkeypatch):
+    """A Ctrl-C outside the chunk loop (here: while the robot is loaded) ends with 130, not
+    click's 'Aborted!' and 1."""
+    import rpmap.robot
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rpmap.robot, "load_robot", interrupted)
+    result = run(["areas", PLANAR_3RR, "-q", "-o", tmp_path / "m.h5"])
+    assert result.exit_code == 130 and "Aborted" not in result.output
+
+
+#: ``python -m rpmap ARGS`` that says "started" once Python is up and rpmap's code begins (a
+#: SIGINT while the interpreter itself starts is Python's, before any rpmap code); SIGINT is
+#: then the default action until the command takes it over, as in rpmap/__main__.py.
+STARTED = (
+    "import signal, sys, runpy; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+    "print('started', flush=True); sys.argv = ['rpmap', *sys.argv[1:]]; "
+    "runpy.run_module('rpmap', run_name='__main__')"
+)
+
+
+def test_sigint_in_the_first_milliseconds_then_resume(tmp_path):
+    """SIGINT at several early moments of ``rpmap areas``: exit 130 (or killed by SIGINT before
+    the command starts), and ``--resume`` accepts whatever work file is left and gives the map
+    of an uninterrupted run."""
+    robot_file = tmp_path / "R.yaml"
+    shutil.copy(PLANAR_3RR, robot_file)
+    args = ["areas", robot_file, *SMALL_GRID, "--chunk-size", "8", "-j", "1", "-q"]
+    assert run([*args, "-o", tmp_path / "ref.h5"], [robot_file]).exit_code == 0
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    expected = read_map(tmp_path / "ref.h5")
+    for delay in (0.0, 0.05, 0.5):
+        out = tmp_path / f"m{delay}.h5"
+        proc = subprocess.Popen(
+            [sys.executable, "-c", STARTED, *map(str, args), "-o", out.name],
+            cwd=tmp_path,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        assert proc.stdout.readline() == "started\n"
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=SUBPROCESS_SECONDS)
+        assert "Traceback" not in stderr, stderr
+        if out.exists():  # finished before the signal came
+            assert proc.returncode in (0, 130), (delay, proc.returncode, stderr)
+        else:
+            assert proc.returncode in (130, -signal.SIGINT), (delay, proc.returncode, stderr)
+            resume = [*args, "-o", out.name] + (["--resume"] if partial_path(out).exists() else [])
+            again = rpmap_subprocess(resume, tmp_path)
+            assert again.returncode == 0, (delay, again.stderr)
+        got = read_map(out)
+        for what in ("good_bits", "undecided_bits", "reachable", "singular", "conditioning"):
+            assert np.array_equal(getattr(got, what), getattr(expected, what)), (delay, what)
+
+
+# ---------------------------------------------------------------------------------------------
+# class 9: the resume identity holds --numpy
+
+
+def test_a_numpy_run_is_not_resumed_with_the_compiled_kernels(tmp_path, monkeypatch):
+    robot_file = tmp_path / "R.yaml"
+    shutil.copy(PLANAR_3RR, robot_file)
+    out = tmp_path / "m.h5"
+    args = ["areas", robot_file, *SMALL_GRID, "-j", "1", "-q", "-o", out]
+
+    def interrupted(self, *a, **k):
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as patch:
+        patch.setattr(io_areas.MapWriter, "finalize", interrupted)  # every chunk done
+        assert run([*args, "--numpy"], [robot_file]).exit_code == 130
+    assert partial_path(out).exists()
+    result = run([*args, "--resume"], [robot_file])
+    assert_one_line_error(result, "different code (numpy kernels, now compiled; --numpy)")
+    assert run([*args, "--resume", "--numpy"], [robot_file]).exit_code == 0
+    assert read_map(out).attrs["kernels"] == "numpy"

@@ -1,0 +1,418 @@
+"""Cable legs and fixed drive signs, against facts no rpmap code produced: the tension of a hanging
+mass, force closure of a point held by cables (the convex hull of the exit points, scipy's
+Delaunay), a suspended robot that cannot be wrench-closed but carries its weight, brute-force
+sign enumeration, a second QP solver for the tension distribution, and a CASPR model against the
+same robot written by hand."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from scipy.linalg import null_space
+from scipy.spatial import Delaunay
+
+from rpmap.cli import main
+from rpmap.io.areas import read_map
+from rpmap.io.capacity import read_capacity
+from rpmap.kinematics import evaluate_kinematics
+from rpmap.robot import load_robot, load_robot_text
+from rpmap.signs import admissible_indices, admissible_mask, sign_matrix
+from rpmap.stiffness.matrices import passive_stiffness
+from tests.conftest import ROBOTS
+
+G = 9.81
+
+
+def invoke(args):
+    result = CliRunner().invoke(main, [str(a) for a in args])
+    assert result.exit_code == 0, result.output
+    return result
+
+
+def cable_robot(bases, workspace: dict, extra: str = "", platform: str | None = None) -> str:
+    dim = len(bases[0])
+    kind = platform or ("point2d" if dim == 2 else "point3d")
+    legs = "".join(f"  - {{kind: cable, base: {list(map(float, b))}{extra}}}\n" for b in bases)
+    grid = "".join(f"  {k}: {v}\n" for k, v in workspace.items())
+    return f"platform: {{kind: {kind}}}\ndrives: {{T_min: 1.0, T_max: 1000}}\nlegs:\n{legs}workspace:\n{grid}"
+
+
+# --- sign convention ---------------------------------------------------------------------------
+
+
+def test_hanging_mass_pulls_with_positive_tension():
+    # one cable straight above a point mass of 2 kg, two more to keep the robot redundant: at the
+    # pose below the first exit point, gravity F_e = (0, 0, −m g) is balanced by T = (m g, 0, 0)
+    # with the two others slack — the first row of J⁺ is (0, 0, −1)
+    text = cable_robot(
+        [[0, 0, 2], [3, 0, 2], [0, 3, 2], [-3, -3, 2]],
+        {"x": [0, 0, 1], "y": [0, 0, 1], "z": [0, 0, 1]},
+    )
+    robot = load_robot_text(text)
+    kin = evaluate_kinematics(robot, np.zeros((1, 3)))
+    J = kin.jacobian[0]
+    np.testing.assert_allclose(J[0], [0, 0, -1], atol=1e-15)
+    T = np.array([2 * G, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(J.T @ T, [0, 0, -2 * G], atol=1e-12)
+    assert robot.fixed_signs.tolist() == [1, 1, 1, 1]
+
+
+def test_cable_refuses_a_pushing_sign(tmp_path):
+    text = cable_robot([[0, 0], [1, 0], [0, 1]], {"x": [0.2, 0.3, 2], "y": [0.2, 0.3, 2]})
+    path = tmp_path / "r.yaml"
+    path.write_text(text.replace("base: [0.0, 0.0]}", "base: [0.0, 0.0], sign: -1}"))
+    result = CliRunner().invoke(main, ["robot", "check", str(path)])
+    assert result.exit_code == 2
+    assert "legs[0].sign: a cable can only pull" in result.output
+
+
+# --- admissible sign vectors --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("fixed", [[0, 0, 0], [1, 0, 0], [0, -1, 1], [1, 1, 1], [-1, 0, -1, 0]])
+def test_admissible_sign_vectors_by_brute_force(fixed):
+    fixed = np.array(fixed)
+    S = sign_matrix(len(fixed))
+    expected = [k for k, s in enumerate(S) if all(f == 0 or f == x for f, x in zip(fixed, s))]
+    assert admissible_indices(fixed).tolist() == expected
+    assert admissible_mask(fixed).sum() == 2 ** int(np.sum(fixed == 0))
+
+
+def test_fixed_sign_of_a_rigid_leg_masks_the_map(tmp_path):
+    # the same planar robot with and without `sign: -1` on its first drive: the fixed map is the
+    # free map restricted to the sign vectors with drive 1 '-'
+    free = (ROBOTS / "planar_4rr.yaml").read_text()
+    fixed = free.replace("kind: rotary,", "kind: rotary, sign: -1,", 1)
+    assert fixed != free
+    paths = []
+    for name, text in (("free", free), ("fixed", fixed)):
+        robot_path = tmp_path / f"{name}.yaml"
+        robot_path.write_text(text)
+        out = tmp_path / f"{name}.h5"
+        invoke(["areas", robot_path, "--grid", "x=0:0.5:11", "--grid", "y=0:0.5:11", "-q", "-o", out])
+        paths.append(out)
+    a, b = read_map(paths[0]), read_map(paths[1])
+    allowed = admissible_mask([-1, 0, 0, 0])
+    assert b.attrs["fixed_signs"].tolist() == [-1, 0, 0, 0]
+    assert a.attrs["fixed_signs"].tolist() == [0, 0, 0, 0]
+    for k in range(16):
+        np.testing.assert_array_equal(b.good(k), a.good(k) & allowed[k])
+    assert any(a.good(k).any() for k in range(16) if allowed[k])
+
+
+# --- force closure: the convex hull of the exit points ----------------------------------------
+
+
+def hull_distance(points: np.ndarray, hull: Delaunay) -> np.ndarray:
+    """Distance of points (P, d) to the boundary of the hull, by its facet equations."""
+    from scipy.spatial import ConvexHull
+
+    eq = ConvexHull(hull.points).equations  # a·x + b ≤ 0 inside, |a| = 1
+    return np.min(np.abs(points @ eq[:, :-1].T + eq[:, -1]), axis=1)
+
+
+@pytest.mark.parametrize("dim,n,seed", [(2, 3, 1), (2, 5, 2), (3, 4, 3), (3, 6, 4)])
+def test_all_pull_is_good_exactly_inside_the_hull(tmp_path, dim, n, seed):
+    rng = np.random.default_rng(seed)
+    bases = rng.uniform(-1, 1, size=(n, dim))
+    count = 21 if dim == 2 else 9
+    axes = {c: [-1.0, 1.0, count] for c in "xyz"[:dim]}
+    path = tmp_path / "cables.yaml"
+    path.write_text(cable_robot(bases.round(6), axes))
+    out = tmp_path / "cables.h5"
+    result = invoke(["areas", path, "-q", "-o", out])
+    assert "admissible sign vectors: 1" in result.output
+    mf = read_map(out)
+    poses = mf.poses_file_units()
+    good = mf.good(0).reshape(-1)
+    tested = (mf.reachable & ~mf.singular).reshape(-1)
+    hull = Delaunay(np.round(bases, 6))
+    inside = hull.find_simplex(poses) >= 0
+    clear = hull_distance(poses, hull) > 1e-3
+    compare = clear & tested
+    assert compare.sum() > 0.5 * len(poses)
+    np.testing.assert_array_equal(good[compare], inside[compare])
+    assert inside[compare].any() and (~inside[compare]).any()
+    for k in range(1, 2**n):  # no other sign vector is admissible
+        assert not mf.good(k).any()
+
+
+# --- a suspended robot: no wrench closure, but it carries its weight ---------------------------
+
+
+def test_cogiro_has_no_wrench_closure_but_a_static_workspace(tmp_path):
+    robot_path = ROBOTS / "cogiro.yaml"
+    grid = ["--grid", "x=-6:6:7", "--grid", "y=-4:4:5", "--grid", "z=1:4:4"]
+    out = tmp_path / "cogiro.h5"
+    result = invoke(["areas", robot_path, *grid, "-q", "-o", out])
+    assert "sign vectors with a good pose: 0 of 1 admissible" in result.output
+    mf = read_map(out)
+    assert not any(mf.good(k).any() for k in range(mf.n_signs))
+
+    robot = load_robot(robot_path)
+    weight = robot.platform_body.mass * G
+    com = robot.platform_body.com
+    load = [0, 0, -weight, -com[1] * weight, com[0] * weight, 0]  # at zero orientation
+    cap = tmp_path / "cogiro.cap.h5"
+    invoke(["capacity", robot_path, *grid, "--load", ",".join(f"{v:.6g}" for v in load),
+            "-q", "-o", cap])  # fmt: skip
+    cf = read_capacity(cap)
+    margin = np.stack([cf.margin(k).reshape(-1) for k in range(8)], -1)  # a few of the 256
+    assert np.isnan(margin[:, 1:]).all()  # only the all-pull sign vector is evaluated
+    held = margin[:, 0] >= 0
+    assert 0.3 < held.mean() < 1.0  # it carries its weight over a region, not everywhere
+    # independent check at the poses: a tension vector 100 ≤ T ≤ 5000 N with J⁺ᵀT = F_e exists
+    # exactly where the margin is ≥ 0 (HiGHS LP, by scipy)
+    from scipy.optimize import linprog
+
+    poses = robot.from_file_units(read_map(out).poses_file_units())
+    kin = evaluate_kinematics(robot, poses, hessians=False)
+    for p in range(len(poses)):
+        if abs(margin[p, 0]) < 1.0:
+            continue
+        res = linprog(np.zeros(8), A_eq=kin.jacobian[p].T, b_eq=load,
+                      bounds=[(100, 5000)] * 8, method="highs")  # fmt: skip
+        assert (res.status == 0) == held[p]
+
+
+# --- tension distribution along a path ----------------------------------------------------------
+
+
+def test_tension_distribution_against_an_independent_qp(tmp_path):
+    robot_path = ROBOTS / "planar_cable4.yaml"
+    cycle = tmp_path / "line.yaml"
+    cycle.write_text(
+        "circle:\n  center: {x: 1.0, y: 0.75}\n  radius: 0.3\n  points: 12\n"
+        "load: {constant: [0.0, -19.62, 0.0]}\n"
+    )
+    out = tmp_path / "traj.h5"
+    result = CliRunner().invoke(main, ["trajectory", str(robot_path), str(cycle), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "chosen: ++++" in result.output
+    import h5py
+
+    with h5py.File(out, "r") as f:
+        T = np.asarray(f["T_a"][()])
+        X = np.asarray(f["X"][()])
+        assert f.attrs["fixed_signs"].tolist() == [1, 1, 1, 1]
+    robot = load_robot(robot_path)
+    kin = evaluate_kinematics(robot, robot.from_file_units(X), hessians=False)
+    F = np.array([0.0, -19.62, 0.0])
+    for p in range(len(X)):
+        # r = n − m = 1: T = T_p + z N over the interval of z the bounds 1 ≤ T ≤ 500 N leave;
+        # the least-norm T is the projection of z* = −N·T_p onto that interval
+        J = kin.jacobian[p]
+        T_p = np.linalg.lstsq(J.T, F, rcond=None)[0]
+        N = null_space(J.T)[:, 0]
+        lo, hi = (1.0 - T_p) / N, (500.0 - T_p) / N
+        z_lo, z_hi = np.max(np.minimum(lo, hi)), np.min(np.maximum(lo, hi))
+        assert z_lo <= z_hi
+        ref = T_p + np.clip(-N @ T_p, z_lo, z_hi) * N
+        assert np.all(T[p] > 0)
+        np.testing.assert_allclose(T[p], ref, rtol=1e-6, atol=1e-6)
+
+
+# --- cable stiffness ---------------------------------------------------------------------------
+
+
+def test_cable_drive_stiffness_is_EA_over_length():
+    text = cable_robot(
+        [[0, 0], [2, 0], [1, 2]], {"x": [0.5, 1.5, 3], "y": [0.3, 1.2, 3]}, extra=", EA: 2.0e5"
+    )
+    robot = load_robot_text(text)
+    poses = np.array([[1.0, 0.5], [0.7, 0.9]])
+    kin = evaluate_kinematics(robot, poses)
+    lengths = np.linalg.norm(poses[:, None, :] - robot.bases[None], axis=-1)
+    k = robot.drive_stiffness(kin.phi)
+    np.testing.assert_allclose(k, 2.0e5 / lengths)
+    u = (poses[:, None, :] - robot.bases[None]) / lengths[..., None]  # cable directions
+    expected = np.einsum("pk,pki,pkj->pij", 2.0e5 / lengths, u, u)
+    np.testing.assert_allclose(passive_stiffness(kin.jacobian, k), expected, rtol=1e-12)
+
+
+# --- CASPR import ------------------------------------------------------------------------------
+
+BODIES = """<?xml version="1.0" encoding="utf-8"?>
+<!DOCTYPE bodies_system SYSTEM "../templates/bodies.dtd">
+<bodies_system>
+  <links display_range="-1 1 -1 1 -1 1">
+    <link_rigid num="1" name="box">
+      <joint type="SPATIAL_EULER_XYZ" q_initial="0.1 0.2 0.3 0 0 0"/>
+      <physical>
+        <mass>2.5</mass>
+        <com_location>0.01 0.0 0.02</com_location>
+        <end_location>0 0 0</end_location>
+        <inertia ref="com">
+          <Ixx>0.1</Ixx><Iyy>0.2</Iyy><Izz>0.3</Izz><Ixy>0.01</Ixy><Ixz>0.0</Ixz><Iyz>-0.02</Iyz>
+        </inertia>
+      </physical>
+      <parent><num>0</num><location>0.1 0.0 0.0</location></parent>
+    </link_rigid>
+  </links>
+</bodies_system>
+"""
+
+CORNERS = list(itertools.product((-1.0, 1.0), repeat=3))
+
+
+def cables_xml(cable_model: str = "cable_ideal", extra_attachment: str = "") -> str:
+    out = ['<?xml version="1.0"?>', '<cables default_cable_set="main">', '  <cable_set id="main">']
+    for i, c in enumerate(CORNERS):
+        anchor = " ".join(str(0.1 * v) for v in c)
+        base = " ".join(str(v) for v in c)
+        out.append(
+            f'    <{cable_model} name="c{i}" attachment_reference="joint">'
+            f"<properties><force_min>{i + 1}</force_min><force_max>50</force_max></properties>"
+            f"<attachments><attachment><link>0</link><location>{base}</location></attachment>"
+            f"{extra_attachment}"
+            f"<attachment><link>1</link><location>{anchor}</location></attachment></attachments>"
+            f"</{cable_model}>"
+        )
+    out += ["  </cable_set>", '  <cable_set id="other"/>', "</cables>"]
+    return "\n".join(out) + "\n"
+
+
+def hand_written() -> str:
+    legs = "".join(
+        f"  - {{kind: cable, base: {[v - (0.1 if j == 0 else 0.0) for j, v in enumerate(c)]}, "
+        f"anchor: {[0.1 * v for v in c]}, T_min: {i + 1}, T_max: 50}}\n"
+        for i, c in enumerate(CORNERS)
+    )
+    return (
+        "platform:\n  kind: spatial\n  mass: 2.5\n  com: [0.01, 0, 0.02]\n"
+        "  inertia: [[0.1, 0.01, 0], [0.01, 0.2, -0.02], [0, -0.02, 0.3]]\n"
+        f"legs:\n{legs}workspace:\n  x: [-0.2, 0.2, 3]\n  y: [-0.2, 0.2, 3]\n  z: [-0.2, 0.2, 3]\n"
+        "  roll_deg: [-10, 10, 2]\n  pitch_deg: [0, 0, 1]\n  yaw_deg: [5, 5, 1]\n"
+    )
+
+
+def write(tmp_path: Path, bodies: str, cables: str) -> tuple[Path, Path]:
+    b, c = tmp_path / "m_bodies.xml", tmp_path / "m_cables.xml"
+    b.write_text(bodies)
+    c.write_text(cables)
+    return b, c
+
+
+def test_caspr_import_gives_the_hand_written_robot(tmp_path):
+    b, c = write(tmp_path, BODIES, cables_xml())
+    out = tmp_path / "imported.yaml"
+    result = invoke(["robot", "import", "caspr", b, c, "-o", out])
+    assert "n = 8 cables, m = 6" in result.output
+    imported = load_robot(out)
+    hand = load_robot_text(hand_written())
+    assert imported.name == "m"
+    np.testing.assert_allclose(imported.T_min, hand.T_min)
+    np.testing.assert_allclose(imported.T_max, hand.T_max)
+    assert imported.platform_body.mass == hand.platform_body.mass
+    np.testing.assert_allclose(imported.platform_body.com, hand.platform_body.com)
+    np.testing.assert_allclose(imported.platform_body.inertia, hand.platform_body.inertia)
+    rng = np.random.default_rng(0)
+    poses = np.column_stack([rng.uniform(-0.2, 0.2, (20, 3)), rng.uniform(-0.3, 0.3, (20, 3))])
+    a = evaluate_kinematics(imported, poses)
+    h = evaluate_kinematics(hand, poses)
+    np.testing.assert_allclose(a.jacobian, h.jacobian, rtol=1e-13, atol=1e-15)
+    # the exit points are CASPR's less the parent location: CASPR's cable lengths at q = X
+    q = poses[0]
+    from scipy.spatial.transform import Rotation
+
+    R = Rotation.from_euler("ZYX", q[[5, 4, 3]]).as_matrix()
+    platform_origin = np.array([0.1, 0, 0]) + q[:3]
+    L = [np.linalg.norm(np.array(cc) - (platform_origin + R @ (0.1 * np.array(cc)))) for cc in CORNERS]
+    np.testing.assert_allclose(a.phi[0], L, rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "bodies,cables,expected",
+    [
+        (BODIES.replace("</links>", '<link_rigid num="2" name="arm"/></links>'), None,
+         "2 links; only single-rigid-body models import"),
+        (None, cables_xml("cable_vsd"), "<cable_vsd 'c0'>: not supported"),
+        (None, cables_xml(extra_attachment="<attachment><link>0</link><location>0 0 2</location></attachment>"),
+         "attachments on links ['0', '0', '1']"),
+        (BODIES.replace("</links>", "</links><operational_spaces/>"), None,
+         "<operational_spaces>: not supported"),
+        (BODIES.replace('ref="com"', 'ref="joint"'), None, "ref='joint' is not supported"),
+        (None, cables_xml().replace('attachment_reference="joint"', 'attachment_reference="com"', 1),
+         "attachment_reference='com' is not supported"),
+        ('<?xml version="1.0"?>\n<!DOCTYPE b [<!ENTITY x "boom">]>\n<bodies_system>&x;</bodies_system>',
+         None, "refused: entity declarations are not accepted"),
+        ('<?xml version="1.0"?>\n<!DOCTYPE b [<!ENTITY x SYSTEM "file:///etc/passwd">]>\n'
+         "<bodies_system>&x;</bodies_system>", None, "refused: entity declarations"),
+    ],
+)  # fmt: skip
+def test_caspr_import_refuses_with_one_line(tmp_path, bodies, cables, expected):
+    b, c = write(tmp_path, bodies or BODIES, cables or cables_xml())
+    out = tmp_path / "imported.yaml"
+    result = CliRunner().invoke(main, ["robot", "import", "caspr", str(b), str(c), "-o", str(out)])
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1, result.output
+    assert expected in lines[0]
+    assert not out.exists()
+
+
+# --- stiffness tasks with fixed signs ----------------------------------------------------------
+
+
+def test_stiffness_lp_task_honours_fixed_signs():
+    from rpmap.stiffness.tasks import STATUS_SOLVED, solve_stiffness_task
+
+    robot = load_robot(ROBOTS / "planar_4rr.yaml")
+    rng = np.random.default_rng(5)
+    poses = rng.uniform(0.1, 0.4, size=(30, 2))
+    kin = evaluate_kinematics(robot, poses)
+    F_e = np.array([4.0, 4.0])
+    kwargs = dict(k_phi=robot.k_phi, T_max=np.full(4, 10.0))
+    free = solve_stiffness_task("max-k11", kin.jacobian, kin.hessian, F_e, **kwargs)
+    fixed = np.array([1, 0, -1, 0])
+    held = solve_stiffness_task(
+        "max-k11", kin.jacobian, kin.hessian, F_e, fixed_signs=fixed, **kwargs
+    )
+    solved = held.status == STATUS_SOLVED
+    assert solved.sum() > 5
+    T = held.T[solved]
+    assert np.all(T[:, 0] >= -1e-9) and np.all(T[:, 2] <= 1e-9)  # the fixed signs hold
+    residual = np.einsum("pkm,pk->pm", kin.jacobian[solved], T) - F_e  # and equilibrium
+    assert np.abs(residual).max() < 1e-8
+    both = solved & (free.status == STATUS_SOLVED)
+    assert np.all(held.objective[both] <= free.objective[both] + 1e-6)  # a smaller feasible set
+    # where the free optimum has the fixed signs, it is the optimum with them too
+    agree = both & (free.T[:, 0] >= 0) & (free.T[:, 2] <= 0)
+    np.testing.assert_allclose(held.objective[agree], free.objective[agree], rtol=1e-7)
+
+
+def test_stiffness_equality_task_with_a_unique_solution_and_fixed_signs():
+    # isotropic on a 4-drive point robot: 4 equations, 4 unknowns — one solution per pose, so
+    # with fixed signs it is solved exactly where that solution has them
+    from rpmap.stiffness.tasks import STATUS_INFEASIBLE, STATUS_SOLVED, solve_stiffness_task
+
+    robot = load_robot(ROBOTS / "planar_4rr.yaml")
+    poses = np.random.default_rng(6).uniform(0.1, 0.4, size=(40, 2))
+    kin = evaluate_kinematics(robot, poses)
+    args = ("isotropic", kin.jacobian, kin.hessian, np.array([4.0, 4.0]))
+    free = solve_stiffness_task(*args, k_phi=robot.k_phi)
+    ok = free.status == STATUS_SOLVED
+    fixed = np.sign(free.T[np.flatnonzero(ok)[0]]).astype(int) * np.array([1, 0, 1, 0])
+    held = solve_stiffness_task(*args, k_phi=robot.k_phi, fixed_signs=fixed)
+    agree = ok & np.all((fixed == 0) | (np.sign(free.T) == fixed), axis=1)
+    assert agree.any() and (ok & ~agree).any()
+    np.testing.assert_array_equal(held.status == STATUS_SOLVED, agree)
+    assert np.all(held.status[ok & ~agree] == STATUS_INFEASIBLE)
+    np.testing.assert_allclose(held.T[agree], free.T[agree])
+
+
+def test_trajectory_refuses_a_sign_vector_against_the_fixed_signs(tmp_path):
+    cycle = tmp_path / "circle.yaml"
+    cycle.write_text(
+        "circle:\n  center: {x: 1.0, y: 0.75}\n  radius: 0.2\n  points: 8\n"
+        "load: {constant: [0.0, -19.62, 0.0]}\n"
+    )
+    robot = ROBOTS / "planar_cable4.yaml"
+    args = ["trajectory", str(robot), str(cycle), "-o", str(tmp_path / "t.h5"), "--sign", "+++-"]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 2
+    assert "disagrees with the fixed drive signs ++++" in result.output
