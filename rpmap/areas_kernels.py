@@ -75,12 +75,14 @@ def _label_provisional(packed, byte, bit, shape, wraps, labels):
             if c == shape[ax] - 1 and wraps[ax] and shape[ax] >= 3:
                 offsets[m] = c * strides[ax]
                 m += 1
-        root = 0  # root of the previous cell of the line, 0 when it is not good
+        # root of the previous cell of the line, 0 when it is not good (np.int64: numba would
+        # compile _union once more for the literal 0)
+        root = np.int64(0)
         for t in range(line):
             i = base + t
             if not (packed[i, byte] & mask):
                 labels[i] = 0
-                root = 0
+                root = np.int64(0)
                 continue
             left_good = root != 0
             for q in range(m):
@@ -194,7 +196,7 @@ def join_labels(parent, a, b):
         x = a[i]
         y = b[i]
         if x > 0 and y > 0:
-            _union(parent, _find(parent, x), y)
+            _union(parent, np.int64(_find(parent, x)), y)  # the types of _label_provisional
 
 
 @njit(cache=True, nogil=True)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 #: Rank test of J⁺: a pose counts as singular when min |R_jj| ≤ RANK_RTOL · max |R_jj|.
@@ -397,6 +398,7 @@ def distribute_kernel(J, F, params, mode, iwork, work, out):
     o += K
     in_w = iwork[o:o + K]
     max_iter = 20 * (K + r) + 100
+    empty = np.int64(0)  # a cold start's working-set size (not the literal 0: one compile only)
     for pt in range(P):
         finite = True
         for j in range(m):
@@ -498,7 +500,7 @@ def distribute_kernel(J, F, params, mode, iwork, work, out):
                 for c in range(r):
                     z[c] = 0.0
                 status, nW = _dual_active_set(
-                    C, d, valid, K, r, Wk, 0, u, z, in_w, ftol, L, q, rv, s, max_iter
+                    C, d, valid, K, r, Wk, empty, u, z, in_w, ftol, L, q, rv, s, max_iter
                 )
             if status != STATUS_OPTIMAL:  # least violation, then least norm at that violation
                 t_least = _least_violation(C, d, valid, K, r, tab, basis, xlp, zl)
@@ -510,7 +512,7 @@ def distribute_kernel(J, F, params, mode, iwork, work, out):
                     for c in range(r):
                         z[c] = 0.0
                     status, nW = _dual_active_set(
-                        C, dr, valid, K, r, Wk, 0, u, z, in_w, ftol, L, q, rv, s, max_iter
+                        C, dr, valid, K, r, Wk, empty, u, z, in_w, ftol, L, q, rv, s, max_iter
                     )
                     if status != STATUS_OPTIMAL:
                         nW = 0

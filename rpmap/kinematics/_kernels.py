@@ -175,11 +175,14 @@ def _symmetric_extremes(A, m, work):
             lo = min(lo, d[a])
             hi = max(hi, d[a])
         else:
-            top, ok_top = _laguerre_root(d, e2, a, b, g_hi + 1e-15, False, 1e-16)
-            bottom, ok_bottom = _laguerre_root(d, e2, a, b, g_lo - 1e-15, True, 1e-16)
-            converged = converged and ok_top and ok_bottom
-            lo = min(lo, bottom)
-            hi = max(hi, top)
+            for upward in (False, True):  # one call site: inlined once, compiled once
+                x0 = g_lo - 1e-15 if upward else g_hi + 1e-15
+                root, ok = _laguerre_root(d, e2, a, b, x0, upward, 1e-16)
+                converged = converged and ok
+                if upward:
+                    lo = min(lo, root)
+                else:
+                    hi = max(hi, root)
         a = b
     return lo * scale, hi * scale, converged
 
