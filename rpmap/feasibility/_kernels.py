@@ -9,7 +9,10 @@ flagged and left to the numpy engine. Imported on first use (numba compiles or l
 
 Each pass keeps its loop over poses inside one function, and the helpers it calls per pose take
 and return scalars only: numba counts the references of every array handed to a function, with
-atomic instructions that cost more than the arithmetic of a small pose.
+atomic instructions that cost more than the arithmetic of a small pose. The passes are separate
+entry points, called in turn from :meth:`rpmap.feasibility.nullspace.NullspaceEngine.test_packed`
+(:func:`null_bases`, then :func:`decide_r1` or :func:`decide_r2`): a run compiles only the
+decision its robot needs, and no wrapper that would compile both again.
 """
 
 from __future__ import annotations
@@ -354,25 +357,3 @@ def decide_r2(N, proven, lo, hi, box_rtol, quick_width, min_width, angle_eps, bi
         if fallback[t]:
             for j in range(bits.shape[1]):
                 bits[t, j] = 0
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def nullspace_kernel(
-    J, lo, hi, box_rtol, sigma_min, quick_width, min_width, angle_eps, bits, fallback,
-):
-    """Packed good bits (P, ceil(2**n / 8)) of poses J (P, n, m), r = n - m in {1, 2}.
-
-    ``bits`` must be zeroed by the caller; ``fallback[t]`` is set True where the pose is left to
-    the numpy engine (its bits are then zero).
-    """
-    P, n, m = J.shape
-    r = n - m
-    N = np.empty((P, n, r))
-    proven = np.empty(P, dtype=np.bool_)
-    null_bases(J, sigma_min, N, proven)
-    for t in range(P):
-        fallback[t] = not proven[t]
-    if r == 1:
-        decide_r1(N, proven, lo, hi, box_rtol, bits)
-    else:
-        decide_r2(N, proven, lo, hi, box_rtol, quick_width, min_width, angle_eps, bits, fallback)

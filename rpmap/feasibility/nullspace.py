@@ -510,16 +510,23 @@ class NullspaceEngine:
             half, _ = self.test_canonical(J, bounds)
             return np.packbits(np.concatenate([half, half[:, ::-1]], axis=1), axis=-1,
                                bitorder="little")
-        from rpmap.feasibility._kernels import nullspace_kernel
+        from rpmap.feasibility import _kernels
 
         scale = float(np.max(bounds.T_max_eff))
+        lo = np.ascontiguousarray(bounds.T_min / scale, dtype=np.float64)
+        hi = np.ascontiguousarray(bounds.T_max_eff / scale, dtype=np.float64)
         bits = np.zeros((P, -(-S // 8)), dtype=np.uint8)
-        fallback = np.zeros(P, dtype=np.bool_)
-        nullspace_kernel(
-            np.ascontiguousarray(J), np.asarray(bounds.T_min / scale, dtype=np.float64),
-            np.asarray(bounds.T_max_eff / scale, dtype=np.float64), BOX_RTOL, FAST_SIGMA_MIN,
-            QUICK_PROBE_WIDTH, MIN_PROBE_WIDTH, ANGLE_EPS, bits, fallback,
-        )
+        N = np.empty((P, n, n - m))
+        proven = np.empty(P, dtype=np.bool_)
+        _kernels.null_bases(np.ascontiguousarray(J, dtype=np.float64), FAST_SIGMA_MIN, N, proven)
+        fallback = ~proven  # left to the numpy engine (bits 0): no proven basis, or undecided
+        if n - m == 1:
+            _kernels.decide_r1(N, proven, lo, hi, BOX_RTOL, bits)
+        else:
+            _kernels.decide_r2(
+                N, proven, lo, hi, BOX_RTOL, QUICK_PROBE_WIDTH, MIN_PROBE_WIDTH, ANGLE_EPS, bits,
+                fallback,
+            )
         slow = np.flatnonzero(fallback)
         if slow.size:
             half, _ = self.test_canonical(J[slow], bounds)
