@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import pytest
 from click.testing import CliRunner
 
 from rpmap import kernels
@@ -16,15 +17,17 @@ PLANAR_4RR = ROOT / "robots" / "planar_4rr.yaml"
 SMALL = ["--grid", "x=0.1:0.4:4", "--grid", "y=0.1:0.4:4", "-j", "1"]
 
 
-def test_every_njit_entry_point_is_in_a_group():
+def test_every_njit_entry_point_is_in_a_group_and_cached():
     """Every @njit function of rpmap is an entry point of KERNEL_GROUPS or is called from another
-    compiled function (found by reading the sources)."""
+    compiled function (found by reading the sources), and keeps its code in numba's cache."""
     listed = {name for _, names in kernels.KERNEL_GROUPS.values() for name in names}
     sources = {p: p.read_text() for p in (ROOT / "rpmap").rglob("*.py") if "njit(" in p.read_text()}
     text = "\n".join(sources.values())
-    decorated = re.findall(r"njit\([^)]*\)\s*\ndef (\w+)", text)
+    decorators = re.findall(r"njit(\([^)]*\))?\s*\ndef (\w+)", text)
+    decorated = [name for _, name in decorators]
     assert len(decorated) > 30
-    for name in decorated:
+    for options, name in decorators:
+        assert "cache=True" in options, name
         called_inside = len(re.findall(rf"\b{name}\(", text)) > 1  # its def and a call
         assert name in listed or called_inside, name
     assert listed <= set(decorated)
@@ -36,9 +39,8 @@ def test_warmup_leaves_no_cold_kernel():
     assert result.exit_code == 0, result.output
     assert kernels.cold_kernels(kernels.KERNEL_GROUPS) == []
     assert result.stdout == ""  # one line per kernel, on stderr
-    assert len(result.stderr.splitlines()) == 1 + sum(
-        len(names) for _, names in kernels.KERNEL_GROUPS.values()
-    )
+    entry_points = {name for _, names in kernels.KERNEL_GROUPS.values() for name in names}
+    assert len(result.stderr.splitlines()) == 1 + len(entry_points)
 
 
 def test_no_notice_when_warm_and_notice_counted_in_the_estimate_when_cold(tmp_path, monkeypatch):
@@ -50,7 +52,71 @@ def test_no_notice_when_warm_and_notice_counted_in_the_estimate_when_cold(tmp_pa
     # a cold cache: no index file for any kernel (nothing is deleted; the run loads the cache)
     monkeypatch.setattr(kernels, "index_path", lambda d: tmp_path / "missing.nbi")
     cold = CliRunner().invoke(main, args, catch_exceptions=False)
-    expected = kernels.compile_seconds(["labelling", "map file", "kinematics", "nullspace engine"])
+    groups = ["kinematics", "nullspace engine r = 2", "labelling", "bit tables n < 6"]
+    expected = kernels.compile_seconds(groups)  # -j 1: compiled in the run's own process
     assert f"first run only, about {expected:.0f} s" in cold.stderr
     assert f"estimated time {expected + STARTUP_SECONDS:.0f} s" in cold.stderr
     assert "compiling" not in cold.stdout
+
+
+def _record_entry_points(monkeypatch) -> set[str]:
+    """Replace every map kernel entry point by a wrapper that records its name and calls it."""
+    import importlib
+
+    called: set[str] = set()
+    for group, (module, names) in kernels.KERNEL_GROUPS.items():
+        if group == "control distributor":
+            continue
+        mod = importlib.import_module(module)
+        for name in names:
+            dispatcher = getattr(mod, name)
+            if getattr(dispatcher, "recorded", False):
+                continue
+
+            def wrapper(*args, _d=dispatcher, _name=name):
+                called.add(_name)
+                return _d(*args)
+
+            wrapper.recorded = True  # type: ignore[attr-defined]
+            wrapper._cache = dispatcher._cache  # type: ignore[attr-defined]  # is_cached
+            monkeypatch.setattr(mod, name, wrapper)
+    return called
+
+
+@pytest.mark.parametrize(
+    "robot, grid, slabs",
+    [
+        ("planar_3rr", ["x=-0.2:0.2:5", "y=-0.2:0.2:4"], False),  # r = 1, 8 sign vectors
+        ("planar_4rr", ["x=0.1:0.4:5", "y=0.1:0.4:4"], True),  # r = 2, in slabs
+        ("octapod", [f"{a}=-0.05:0.05:2" for a in ("x", "y")] + ["z=0.5:0.55:2"], False),
+    ],
+)
+def test_a_map_run_calls_exactly_the_kernels_of_its_groups(
+    robot, grid, slabs, tmp_path, monkeypatch
+):
+    """The groups the compile notice checks (rpmap.cli.areas._kernel_groups) are the entry points
+    the run calls: none missing (a cold kernel compiled without notice), none extra (a notice on
+    every run for a kernel that never compiles)."""
+    import rpmap.io.areas
+    from rpmap.cli.areas import _kernel_groups
+    from rpmap.feasibility import make_engine
+    from rpmap.grid import build_axes, grid_shape
+    from rpmap.robot import load_robot
+
+    if slabs:  # one hyperplane of the first axis per finalize slab
+        monkeypatch.setattr(rpmap.io.areas, "SLAB_POSES", 4)
+    path = ROOT / "robots" / f"{robot}.yaml"
+    args = [f"--grid={g}" for g in grid]
+    called = _record_entry_points(monkeypatch)
+    out = str(tmp_path / "a.h5")
+    result = CliRunner().invoke(
+        main, ["areas", str(path), *args, "-o", out, "-q", "-j", "1"], catch_exceptions=False
+    )
+    assert result.exit_code == 0, result.output
+    r = load_robot(path)
+    shape = grid_shape(build_axes(r.coordinates, r.angular, r.workspace, grid))
+    groups = _kernel_groups(make_engine("nullspace"), r, shape, numpy_only=False)
+    assert ("labelling in slabs" in groups) == slabs != ("labelling" in groups)
+    assert f"nullspace engine r = {r.n - r.m}" in groups
+    listed = {name for g in groups for name in kernels.KERNEL_GROUPS[g][1]}
+    assert called == listed

@@ -10,7 +10,7 @@ import click
 
 from rpmap.cli.capacity import capacity_options
 from rpmap.cli.common import FINITE_FLOAT, command_line
-from rpmap.cli.warmup import compile_notice
+from rpmap.cli.warmup import compile_cold, compile_notice, compile_processes
 from rpmap.feasibility import ENGINES
 from rpmap.outputfile import check_outputs, check_size_limit
 
@@ -24,14 +24,17 @@ def _jobs_for(backend: str, jobs: int) -> int:
     return jobs if backend == "loky" or given else -1
 
 
-def _kernel_groups(engine, robot, numpy_only: bool) -> list[str]:
+def _kernel_groups(engine, robot, shape, numpy_only: bool) -> list[str]:
     """The numba kernel groups (rpmap.kernels.KERNEL_GROUPS) a map run calls."""
-    groups = ["labelling", "map file"]
-    if not numpy_only:
-        groups.append("kinematics")
-        if getattr(engine, "runs_in_threads", lambda n, m: False)(robot.n, robot.m):
-            groups.append("nullspace engine")
-    return groups
+    from rpmap.io.areas import slab_rows
+    from rpmap.kernels import map_groups
+    from rpmap.kinematics.compiled import CompiledRobot
+
+    n, m = robot.n, robot.m
+    compiled = not numpy_only and CompiledRobot.of(robot).numpy_robot is None
+    nullspace = not numpy_only and getattr(engine, "runs_in_threads", lambda n, m: False)(n, m)
+    slabs = slab_rows(shape, -(-(2**n) // 8)) < shape[0]
+    return map_groups(n, m, compiled, nullspace, slabs)
 
 
 @click.command()
@@ -185,7 +188,9 @@ def areas(
         _jobs_for(backend, jobs),
         compiled=not numpy_only,
     )
-    seconds += compile_notice(_kernel_groups(feasibility_engine, robot, numpy_only), quiet)
+    groups = _kernel_groups(feasibility_engine, robot, shape, numpy_only)
+    compilers = compile_processes(jobs if backend == "loky" else -1)
+    seconds += compile_notice(groups, quiet, compilers)
     check_resources(out, n_bytes, feasibility_engine, robot.n, seconds, force)
     if not quiet:
         workers = (
@@ -200,6 +205,7 @@ def areas(
         )
         if not resume and partial_path(out).exists():
             click.echo(f"note: starting again, discarding {partial_path(out)}", err=True)
+    compile_cold(groups, compilers)
     try:
         mf = map_areas(
             robot,

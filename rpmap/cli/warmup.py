@@ -2,38 +2,69 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable
 
 import click
 
 
-def compile_notice(groups: Iterable[str], quiet: bool = False) -> float:
+def compile_processes(jobs: int) -> int:
+    """Processes compiling at once for a command run with ``-j jobs`` (-1: every core)."""
+    cores = os.cpu_count() or 1
+    return cores if jobs < 1 else max(1, min(jobs, cores))
+
+
+def compile_notice(groups: Iterable[str], quiet: bool = False, jobs: int = 1) -> float:
     """Print the compile notice on stderr (unless ``quiet``) when a kernel of ``groups`` is cold;
-    the estimated compile seconds (0 when every kernel is cached)."""
+    the estimated compile seconds with ``jobs`` processes compiling (0 when every kernel is
+    cached)."""
     from rpmap.kernels import cold_kernels, compile_seconds
 
     cold = cold_kernels(groups)
     if not cold:
         return 0.0
-    seconds = compile_seconds(cold)
+    seconds = compile_seconds(cold, jobs)
     if not quiet:
+        where = f" in {jobs} processes" if jobs > 1 and len(cold) > 1 else ""
         click.echo(
-            f"rpmap: compiling kernels ({', '.join(cold)}) — first run only, about {seconds:.0f} s",
+            f"rpmap: compiling kernels ({', '.join(cold)}){where} — first run only, about "
+            f"{seconds:.0f} s (`rpmap warmup` compiles them all ahead)",
             err=True,
         )
     return seconds
 
 
+def compile_cold(groups: Iterable[str], jobs: int) -> None:
+    """Compile the cold kernels of ``groups`` now, in ``jobs`` processes at once, when that is
+    more than one (with one, they compile on first use, in the run's own process)."""
+    from rpmap.kernels import cold_kernels, warmup
+
+    cold = cold_kernels(groups)
+    if jobs > 1 and len(cold) > 1:
+        warmup(groups=cold, jobs=jobs)
+
+
 @click.command()
-def warmup() -> None:
-    """Compile every numba kernel once (kinematics, nullspace engine, labelling, map file, control
-    distributor) into numba's cache, so that later runs start at once. One line per kernel, on
-    stderr: its compile time, or 'cached'."""
+@click.option(
+    "-j",
+    "--jobs",
+    type=click.IntRange(min=1),
+    default=2,
+    show_default=True,
+    help="Processes compiling at once (at most the number of cores).",
+)
+def warmup(jobs: int) -> None:
+    """Compile every numba kernel once (kinematics, nullspace engine, labelling, bit tables,
+    control distributor) into numba's cache, so that later runs start at once. One line per
+    kernel, on stderr: its compile time (wall, and the CPU time of its process), or 'cached'."""
     from rpmap.kernels import warmup as run_warmup
 
-    def report(group: str, kernel: str, seconds: float | None) -> None:
-        done = "cached" if seconds is None else f"compiled in {seconds:.1f} s"
+    def report(group: str, kernel: str, seconds: tuple[float, float] | None) -> None:
+        if seconds is None:
+            done = "cached"
+        else:
+            done = f"compiled in {seconds[0]:.1f} s (CPU {seconds[1]:.1f} s)"
         click.echo(f"  {group}: {kernel} {done}", err=True)
 
-    total = run_warmup(report)
+    total = run_warmup(report, jobs=compile_processes(jobs))
     click.echo(f"rpmap: kernels ready ({total:.1f} s)", err=True)
