@@ -17,7 +17,8 @@ each area's first pose in C order — the numbering of :func:`rpmap.areas.label_
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from rpmap._numba import njit
 
 
 @njit(cache=True, nogil=True)

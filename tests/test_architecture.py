@@ -21,7 +21,7 @@ PACKAGE = ROOT / "rpmap"
 #: tried first). A module may import its own layer and the layers below it.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("rpmap.errors", "rpmap._typing", "rpmap._version", "rpmap.signs", "rpmap.grid",
-     "rpmap.inputfile", "rpmap.outputfile"),  # base modules
+     "rpmap.inputfile", "rpmap.outputfile", "rpmap._numba"),  # base modules
     ("rpmap.robot",),
     ("rpmap.kinematics",),
     ("rpmap.feasibility",),
@@ -38,13 +38,14 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 ONLY_IN = {"click": "rpmap.cli", "h5py": "rpmap.io", "matplotlib": "rpmap.plotting"}
 
 #: Modules that may be imported inside a function body (their import is slow or optional): the
-#: numba kernels, matplotlib, the solvers and scipy's heavy parts, the runner's executors. The CLI
+#: numba kernels, matplotlib, the solvers and scipy's heavy parts, the executors. The CLI
 #: may import any rpmap module in the command that uses it (``rpmap --help`` loads no kernels).
 LAZY = (
     "rpmap.areas_kernels", "rpmap.kinematics._kernels", "rpmap.kinematics.compiled",
     "rpmap.feasibility._kernels", "rpmap.control._kernels",
     "matplotlib", "scipy", "qpsolvers", "piqp", "osqp", "clarabel", "highspy", "daqp",
     "joblib", "tqdm", "dask", "xarray", "numba", "optuna",
+    "multiprocessing", "concurrent.futures",  # rpmap.kernels: compiling in parallel processes
 )  # fmt: skip
 
 

@@ -120,3 +120,25 @@ def test_a_map_run_calls_exactly_the_kernels_of_its_groups(
     assert f"nullspace engine r = {r.n - r.m}" in groups
     listed = {name for g in groups for name in kernels.KERNEL_GROUPS[g][1]}
     assert called == listed
+
+
+def test_kernels_start_without_scipy_linalg_and_numba_still_has_blas():
+    """rpmap._numba: a kernel runs without importing the package scipy.linalg (its start-up
+    cost), numba still sees a BLAS, and scipy.linalg imports and works afterwards."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np\n"
+        "from rpmap.areas_kernels import count_sizes\n"
+        "assert count_sizes(np.array([0, 1, 1], np.int32), 1).tolist() == [2]\n"
+        "print('scipy.linalg' in sys.modules)\n"
+        "from numba.np import arraymath\n"
+        "print(arraymath._HAVE_BLAS)\n"
+        "import scipy.linalg\n"
+        "print(scipy.linalg.solve(2 * np.eye(2), np.ones(2)).tolist())\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
+    )
+    assert out.stdout.split("\n")[:3] == ["False", "True", "[0.5, 0.5]"]

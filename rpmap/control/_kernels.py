@@ -26,7 +26,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from rpmap._numba import njit
 
 #: Rank test of J⁺: a pose counts as singular when min |R_jj| ≤ RANK_RTOL · max |R_jj|.
 RANK_RTOL = 1e-10

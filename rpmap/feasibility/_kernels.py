@@ -20,7 +20,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from rpmap._numba import njit
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")

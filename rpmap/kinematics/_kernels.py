@@ -1,8 +1,9 @@
 """numba kernels of :mod:`rpmap.kinematics.compiled` (imported on first use: compiling or loading
 the cache costs ~0.1-0.3 s, which commands that draw no map should not pay).
 
-The per-leg arithmetic is each leg kind's kernel function, in the kind's file; here only the
-dispatch on the kinds' ``kernel_code``. numba's cache does not see changes to those files: after
+The per-leg arithmetic is each leg kind's kernel function, plain Python in the kind's file
+(loading a robot imports no numba); here it is compiled, and the dispatch on the kinds'
+``kernel_code``. numba's cache does not see changes to those files: after
 editing a kind's kernel function, delete ``rpmap/kinematics/__pycache__/*.nbi`` (CONTRIBUTING.md).
 """
 
@@ -11,13 +12,22 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from rpmap._numba import njit
+from rpmap.robot.legs import rotary, rotary_spatial, slider, telescopic
 from rpmap.robot.legs.cable import CableLeg
-from rpmap.robot.legs.rotary import RotaryLeg, rotary_kernel
-from rpmap.robot.legs.rotary_spatial import SpatialRotaryLeg, rotary3d_kernel
-from rpmap.robot.legs.slider import SliderLeg, slider_kernel
-from rpmap.robot.legs.telescopic import TelescopicLeg, telescopic_kernel
+from rpmap.robot.legs.rotary import RotaryLeg
+from rpmap.robot.legs.rotary_spatial import SpatialRotaryLeg
+from rpmap.robot.legs.slider import SliderLeg
+from rpmap.robot.legs.telescopic import TelescopicLeg
+
+# the kinds' kernel functions, plain Python in their files (loading a robot imports no numba),
+# compiled here, inlined into the dispatch
+_leg_kernel = njit(cache=True, nogil=True, error_model="numpy", inline="always")
+rotary_kernel = _leg_kernel(rotary.rotary_kernel)
+rotary3d_kernel = _leg_kernel(rotary_spatial.rotary3d_kernel)
+slider_kernel = _leg_kernel(slider.slider_kernel)
+telescopic_kernel = _leg_kernel(telescopic.telescopic_kernel)
 
 # the dispatch's codes (numba freezes globals into the compiled code); robots with other legs go
 # to the numpy kinematics (rpmap.kinematics.compiled)

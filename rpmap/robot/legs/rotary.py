@@ -11,7 +11,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-import numba
 import numpy as np
 
 from rpmap.robot.legs.base import (
@@ -141,7 +140,6 @@ class RotaryLeg(Leg):
         return (self.l1, self.l2, float(self.branch))
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def rotary_kernel(d, dim, params, k, Fp):
     """One pose of leg k, a :class:`RotaryLeg`, for the compiled kinematics: ``d`` (3,) = p − B
     m, ``params[k]`` = :meth:`RotaryLeg.kernel_params`; writes ∂F/∂p into ``Fp`` (3,) where the

@@ -14,7 +14,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import numba
 import numpy as np
 
 from rpmap.robot.legs.base import (
@@ -181,7 +180,6 @@ class SpatialRotaryLeg(Leg):
         return (self.l1, self.l2, float(self.branch), *self.zero, *self.v)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def rotary3d_kernel(d, dim, params, k, Fp):
     """One pose of leg k, a :class:`SpatialRotaryLeg`, for the compiled kinematics: ``d`` (3,) =
     p − B m, ``params[k]`` = :meth:`SpatialRotaryLeg.kernel_params`; writes ∂F/∂p into ``Fp``

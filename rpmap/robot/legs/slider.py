@@ -13,7 +13,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import numba
 import numpy as np
 
 from rpmap.robot.legs.base import (
@@ -148,7 +147,6 @@ class SliderLeg(Leg):
         return (*g, self.length, float(self.branch), *self.stroke)
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def slider_kernel(d, dim, params, k, Fp):
     """One pose of leg k, a :class:`SliderLeg`, for the compiled kinematics: ``d`` (3,) = p − B
     m, ``params[k]`` = :meth:`SliderLeg.kernel_params`; writes ∂F/∂p into ``Fp`` (3,) where the

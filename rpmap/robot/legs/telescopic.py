@@ -12,7 +12,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-import numba
 import numpy as np
 
 from rpmap.robot.legs.base import (
@@ -94,7 +93,6 @@ class TelescopicLeg(Leg):
         return self.stroke
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def telescopic_kernel(d, dim, params, k, Fp):
     """One pose of leg k, a :class:`TelescopicLeg`, for the compiled kinematics: ``d`` (3,) =
     p − B m, ``params[k]`` = :meth:`TelescopicLeg.kernel_params`; writes ∂F/∂p into ``Fp`` (3,)
