@@ -29,3 +29,27 @@ def test_size_estimate_within_1_5_of_the_written_map(robot_file, tmp_path):
     size = out.stat().st_size
     assert size / 1.5 <= estimate <= 1.5 * size, (estimate, size)
     assert f"(about {format_bytes(estimate)})" in result.stderr  # the printed estimate
+
+
+def test_time_estimate_counts_worker_start_and_the_work_of_the_exact_methods():
+    """The cost model's terms (rpmap.jobs.cost; its figures: benchmarks/bench_estimates.py):
+    worker processes cost a start-up that threads do not, and per pose an engine outside the
+    compiled kernels (n - m > 2) costs the work of its vertex or facet method."""
+    from rpmap.feasibility import make_engine
+    from rpmap.feasibility.nullspace import NullspaceEngine
+    from rpmap.jobs.cost import STARTUP_SECONDS, WORKER_START_SECONDS, estimate_seconds
+
+    engine = NullspaceEngine()
+    threads = estimate_seconds(engine, 1000, 8, 6, jobs=2)  # r = 2: compiled, in threads
+    assert threads == STARTUP_SECONDS + 1000 * engine.seconds_per_pose(8, 6) / 2
+    for other in (
+        estimate_seconds(engine, 1000, 8, 6, jobs=2, capacity=True),
+        estimate_seconds(engine, 1000, 8, 6, jobs=2, compiled=False),
+        estimate_seconds(engine, 1000, 5, 2, jobs=2),  # r = 3: numpy, in processes
+        estimate_seconds(make_engine("lp"), 1000, 8, 6, jobs=2),
+    ):
+        assert other >= threads + WORKER_START_SECONDS
+    one_job = estimate_seconds(engine, 1000, 5, 2, jobs=1)  # tasks in this process
+    assert one_job == STARTUP_SECONDS + 1000 * engine.seconds_per_pose(5, 2)
+    per_pose = [engine.seconds_per_pose(n, m) for n, m in [(8, 6), (5, 2), (7, 4), (10, 7)]]
+    assert per_pose == sorted(per_pose)  # more vertices or facets, more time

@@ -10,7 +10,8 @@ from click.testing import CliRunner
 
 from rpmap import kernels
 from rpmap.cli import main
-from rpmap.jobs.cost import STARTUP_SECONDS
+from rpmap.feasibility.nullspace import NullspaceEngine
+from rpmap.jobs.cost import STARTUP_SECONDS, estimate_seconds, format_seconds
 
 ROOT = Path(__file__).resolve().parent.parent
 PLANAR_4RR = ROOT / "robots" / "planar_4rr.yaml"
@@ -48,15 +49,31 @@ def test_no_notice_when_warm_and_notice_counted_in_the_estimate_when_cold(tmp_pa
     args = ["areas", str(PLANAR_4RR), *SMALL, "-o", str(tmp_path / "a.h5")]
     warm = CliRunner().invoke(main, args, catch_exceptions=False)
     assert warm.exit_code == 0 and "compiling kernels" not in warm.stderr
-    assert "estimated time 2 s" in warm.stderr  # STARTUP_SECONDS and 16 poses
+    run = estimate_seconds(NullspaceEngine(), 16, 4, 2, jobs=1)  # STARTUP_SECONDS and 16 poses
+    assert STARTUP_SECONDS < run < STARTUP_SECONDS + 0.01
+    assert f"estimated time {format_seconds(run)}" in warm.stderr
     # a cold cache: no index file for any kernel (nothing is deleted; the run loads the cache)
     monkeypatch.setattr(kernels, "index_path", lambda d: tmp_path / "missing.nbi")
     cold = CliRunner().invoke(main, args, catch_exceptions=False)
     groups = ["kinematics", "nullspace engine r = 2", "labelling", "bit tables n < 6"]
     expected = kernels.compile_seconds(groups)  # -j 1: compiled in the run's own process
     assert f"first run only, about {expected:.0f} s" in cold.stderr
-    assert f"estimated time {expected + STARTUP_SECONDS:.0f} s" in cold.stderr
+    assert f"estimated time {format_seconds(expected + run)}" in cold.stderr
     assert "compiling" not in cold.stdout
+
+
+def test_compile_estimate_in_parallel_processes():
+    groups = ["kinematics", "nullspace engine r = 2", "labelling", "bit tables n >= 6"]
+    one = kernels.compile_seconds(groups)
+    two = kernels.compile_seconds(groups, jobs=2)
+    assert one == kernels.COMPILE_START_SECONDS + sum(kernels.COMPILE_SECONDS[g] for g in groups)
+    assert max(kernels.COMPILE_SECONDS[g] for g in groups) < two - kernels.COMPILE_START_SECONDS
+    assert two < one
+    assert kernels.compile_seconds([], jobs=2) == 0.0
+    tasks = kernels._tasks(list(kernels.KERNEL_GROUPS), 3)
+    assert sorted(g for t in tasks for g in t) == sorted(kernels.KERNEL_GROUPS)
+    together = [t for t in tasks if "nullspace engine r = 1" in t][0]
+    assert "nullspace engine r = 2" in together  # they share null_bases: compiled once
 
 
 def _record_entry_points(monkeypatch) -> set[str]:

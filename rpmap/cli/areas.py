@@ -187,6 +187,7 @@ def areas(
         robot.m,
         _jobs_for(backend, jobs),
         compiled=not numpy_only,
+        capacity=capacity is not None,
     )
     groups = _kernel_groups(feasibility_engine, robot, shape, numpy_only)
     compilers = compile_processes(jobs if backend == "loky" else -1)

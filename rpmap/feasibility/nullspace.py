@@ -125,6 +125,11 @@ METHODS = ("fast", "vertices")
 #: Seconds per pose of a map (kinematics included) with the compiled kernels / with numpy, on the
 #: reference machine (benchmarks/RESULTS.md), rounded up: estimates, not promises.
 SECONDS_PER_POSE = {True: 3e-6, False: 1.5e-5}
+#: n - m > 2 (numpy vertex or facet method): seconds per pose, and per unit of the cheaper
+#: method's work (:func:`_facets_are_cheaper`); within x1.5 of test_canonical on random J⁺ for
+#: 5 ≤ n ≤ 12, r = 3..5 (x1.7 for n = 10, m = 6; benchmarks/RESULTS.md).
+SECONDS_PER_POSE_R3 = 6e-6
+SECONDS_PER_WORK_R3 = 1e-7
 
 
 def null_space_bases(J: FloatArray) -> tuple[FloatArray, np.ndarray]:
@@ -444,8 +449,15 @@ class NullspaceEngine:
 
     def seconds_per_pose(self, n: int, m: int, compiled: bool = True) -> float:
         """Per pose, kinematics included (benchmarks/RESULTS.md, rounded up): 3 µs with the
-        compiled kernels, 15 µs with numpy, growing as 2**(n − 8) beyond 8 drives."""
-        return SECONDS_PER_POSE[bool(compiled)] * max(1.0, 2.0 ** (n - 8))
+        compiled kernels, 15 µs with numpy, growing as 2**(n − 8) beyond 8 drives; for
+        n − m > 2 plus 6 µs and 0.1 µs per unit of work of the vertex or facet method, whichever
+        is cheaper (C(n, r)·2·4^(r−1) candidate vertices, or :func:`facet_work`)."""
+        seconds = SECONDS_PER_POSE[bool(compiled)] * max(1.0, 2.0 ** (n - 8))
+        r = n - m
+        if r > 2:
+            work = min(comb(n, r) * 2 * 4 ** (r - 1), facet_work(n, m))
+            seconds += SECONDS_PER_POSE_R3 + SECONDS_PER_WORK_R3 * work
+        return seconds
 
     def solves_per_pose(self, n: int) -> int:
         """0: no solver problem, every sign vector is decided at once."""

@@ -18,25 +18,42 @@ MAX_SOLVER_HOURS = 24.0
 MAX_SOLVER_SIGNS = 4096
 
 
-#: Wall time of a map command before and after its poses (interpreter, imports, worker processes,
-#: the kernels loaded from numba's cache, the HDF5 file and its area labels), s: measured 1.2-2 s
-#: on the shipped robots' small default grids (benchmarks/RESULTS.md).
-STARTUP_SECONDS = 1.5
+#: Wall time of a map command before and after its poses (interpreter, imports, the kernels
+#: loaded from numba's cache, the HDF5 file and its area labels), s: 1.0-1.2 s measured on every
+#: shipped robot's default grid (benchmarks/RESULTS.md, "Kernel compilation").
+STARTUP_SECONDS = 1.0
+#: Added when the tasks run in worker processes (an engine outside the compiled kernels: qp, lp,
+#: nullspace with n - m > 2, ``--numpy``, ``--capacity``) and more than one job: starting the
+#: workers, each importing rpmap and loading its kernels, s.
+WORKER_START_SECONDS = 1.5
 
 
 def estimate_seconds(
-    engine: FeasibilityEngine, n_poses: int, n: int, m: int, jobs: int, compiled: bool = True
+    engine: FeasibilityEngine,
+    n_poses: int,
+    n: int,
+    m: int,
+    jobs: int,
+    compiled: bool = True,
+    capacity: bool = False,
 ) -> float:
-    """Rough wall time of a map command: :data:`STARTUP_SECONDS`, then every pose tested at the
-    engine's :meth:`~rpmap.feasibility.FeasibilityEngine.seconds_per_pose`, spread over ``jobs``
+    """Rough wall time of a map command: :data:`STARTUP_SECONDS`, :data:`WORKER_START_SECONDS`
+    when the tasks run in worker processes (not in threads of the compiled kernels; ``capacity``:
+    the run also maps capacity margins), then every pose tested at the engine's
+    :meth:`~rpmap.feasibility.FeasibilityEngine.seconds_per_pose`, spread over ``jobs``
     (measured against the estimate: benchmarks/bench_estimates.py)."""
-    return STARTUP_SECONDS + n_poses * engine.seconds_per_pose(n, m, compiled) / max(1, jobs)
+    runs_in_threads = getattr(engine, "runs_in_threads", lambda n, m: False)
+    threads = compiled and not capacity and runs_in_threads(n, m)
+    start = STARTUP_SECONDS + (WORKER_START_SECONDS if not threads and jobs != 1 else 0.0)
+    return start + n_poses * engine.seconds_per_pose(n, m, compiled) / max(1, jobs)
 
 
 def format_seconds(seconds: float) -> str:
-    """A duration for people: "< 1 s", "42 s", "17 min", "3.5 h", "12 days"."""
+    """A duration for people: "0.8 s", "4.5 s", "42 s", "17 min", "3.5 h", "12 days"."""
+    if seconds < 10:
+        return f"{seconds:.1f} s"
     if seconds < 90:
-        return f"{seconds:.0f} s" if seconds >= 1 else "< 1 s"
+        return f"{seconds:.0f} s"
     if seconds < 5400:
         return f"{seconds / 60:.0f} min"
     if seconds < 2 * 86400:
