@@ -50,23 +50,23 @@ KERNEL_GROUPS: dict[str, tuple[str, tuple[str, ...]]] = {
     "control distributor": ("rpmap.control._kernels", ("distribute_kernel",)),
 }
 
-#: Cold compile time of each group, s: its first-compile CPU time in ``rpmap warmup``
-#: (benchmarks/RESULTS.md, "Kernel compilation"; a group sharing a kernel with one compiled
-#: before it costs less), rounded up.
+#: Cold compile time of each group, s: the CPU time of its kernels' first compile in
+#: ``rpmap warmup`` (benchmarks/RESULTS.md, "Kernel compilation": 2 cores at load ~4, rounded
+#: up; a group sharing a kernel with one compiled before it costs less).
 COMPILE_SECONDS: dict[str, float] = {
-    "kinematics": 5.0,
+    "kinematics": 6.0,
     "nullspace engine r = 1": 2.5,
     "nullspace engine r = 2": 4.0,
     "labelling": 2.5,
-    "labelling in slabs": 2.0,
-    "bit tables n < 6": 1.0,
-    "bit tables n >= 6": 1.5,
+    "labelling in slabs": 1.5,
+    "bit tables n < 6": 0.5,
+    "bit tables n >= 6": 1.0,
     "control distributor": 9.0,
 }
 
-#: Once per process, before the first kernel compiles: numba's own start-up and the compiled
-#: array helpers every group shares (np.empty, np.zeros, ...), s.
-COMPILE_START_SECONDS = 1.5
+#: Once per process, before the first kernel compiles: numba's CPU target and the compiled
+#: array helpers every kernel shares (np.empty, np.zeros, ...), s.
+COMPILE_START_SECONDS = 1.0
 
 
 def map_groups(n: int, m: int, compiled: bool, nullspace_kernel: bool, slabs: bool) -> list[str]:

@@ -159,3 +159,14 @@ def test_kernels_start_without_scipy_linalg_and_numba_still_has_blas():
         [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
     )
     assert out.stdout.split("\n")[:3] == ["False", "True", "[0.5, 0.5]"]
+
+
+def test_warmup_in_parallel_processes_reports_every_entry_point_once(monkeypatch):
+    """rpmap warmup -j 2: the groups go to two fresh processes (here as if cold: the processes
+    load them from the cache) and every entry point is reported once."""
+    groups = ["bit tables n < 6", "labelling in slabs"]
+    monkeypatch.setattr(kernels, "cold_kernels", lambda gs: list(gs))
+    assert len(kernels._tasks(groups, 2)) == 2
+    seen: list[str] = []
+    kernels.warmup(lambda group, kernel, seconds: seen.append(kernel), groups=groups, jobs=2)
+    assert sorted(seen) == sorted({k for g in groups for k in kernels.KERNEL_GROUPS[g][1]})

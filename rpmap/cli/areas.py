@@ -10,7 +10,7 @@ import click
 
 from rpmap.cli.capacity import capacity_options
 from rpmap.cli.common import FINITE_FLOAT, command_line
-from rpmap.cli.warmup import compile_cold, compile_notice, compile_processes
+from rpmap.cli.warmup import compile_notice
 from rpmap.feasibility import ENGINES
 from rpmap.outputfile import check_outputs, check_size_limit
 
@@ -189,9 +189,7 @@ def areas(
         compiled=not numpy_only,
         capacity=capacity is not None,
     )
-    groups = _kernel_groups(feasibility_engine, robot, shape, numpy_only)
-    compilers = compile_processes(jobs if backend == "loky" else -1)
-    seconds += compile_notice(groups, quiet, compilers)
+    seconds += compile_notice(_kernel_groups(feasibility_engine, robot, shape, numpy_only), quiet)
     check_resources(out, n_bytes, feasibility_engine, robot.n, seconds, force)
     if not quiet:
         workers = (
@@ -206,7 +204,6 @@ def areas(
         )
         if not resume and partial_path(out).exists():
             click.echo(f"note: starting again, discarding {partial_path(out)}", err=True)
-    compile_cold(groups, compilers)
     try:
         mf = map_areas(
             robot,

@@ -8,40 +8,23 @@ from collections.abc import Iterable
 import click
 
 
-def compile_processes(jobs: int) -> int:
-    """Processes compiling at once for a command run with ``-j jobs`` (-1: every core)."""
-    cores = os.cpu_count() or 1
-    return cores if jobs < 1 else max(1, min(jobs, cores))
-
-
-def compile_notice(groups: Iterable[str], quiet: bool = False, jobs: int = 1) -> float:
+def compile_notice(groups: Iterable[str], quiet: bool = False) -> float:
     """Print the compile notice on stderr (unless ``quiet``) when a kernel of ``groups`` is cold;
-    the estimated compile seconds with ``jobs`` processes compiling (0 when every kernel is
-    cached)."""
+    the estimated compile seconds (0 when every kernel is cached). The kernels compile on first
+    use, in the run's own process."""
     from rpmap.kernels import cold_kernels, compile_seconds
 
     cold = cold_kernels(groups)
     if not cold:
         return 0.0
-    seconds = compile_seconds(cold, jobs)
+    seconds = compile_seconds(cold)
     if not quiet:
-        where = f" in {jobs} processes" if jobs > 1 and len(cold) > 1 else ""
         click.echo(
-            f"rpmap: compiling kernels ({', '.join(cold)}){where} — first run only, about "
+            f"rpmap: compiling kernels ({', '.join(cold)}) — first run only, about "
             f"{seconds:.0f} s (`rpmap warmup` compiles them all ahead)",
             err=True,
         )
     return seconds
-
-
-def compile_cold(groups: Iterable[str], jobs: int) -> None:
-    """Compile the cold kernels of ``groups`` now, in ``jobs`` processes at once, when that is
-    more than one (with one, they compile on first use, in the run's own process)."""
-    from rpmap.kernels import cold_kernels, warmup
-
-    cold = cold_kernels(groups)
-    if jobs > 1 and len(cold) > 1:
-        warmup(groups=cold, jobs=jobs)
 
 
 @click.command()
@@ -49,9 +32,10 @@ def compile_cold(groups: Iterable[str], jobs: int) -> None:
     "-j",
     "--jobs",
     type=click.IntRange(min=1),
-    default=2,
+    default=1,
     show_default=True,
-    help="Processes compiling at once (at most the number of cores).",
+    help="Processes compiling at once (at most the number of cores): faster on idle cores, more "
+    "CPU time in all (each process starts numba).",
 )
 def warmup(jobs: int) -> None:
     """Compile every numba kernel once (kinematics, nullspace engine, labelling, bit tables,
@@ -66,5 +50,5 @@ def warmup(jobs: int) -> None:
             done = f"compiled in {seconds[0]:.1f} s (CPU {seconds[1]:.1f} s)"
         click.echo(f"  {group}: {kernel} {done}", err=True)
 
-    total = run_warmup(report, jobs=compile_processes(jobs))
+    total = run_warmup(report, jobs=max(1, min(jobs, os.cpu_count() or 1)))
     click.echo(f"rpmap: kernels ready ({total:.1f} s)", err=True)
