@@ -72,8 +72,10 @@ DEGENERATE_SUBSET_TOLERANCE = 1e-12
 #: The zonotope is flat (margin -inf) when σ_min/σ_max of the weighted J⁺ is below this.
 RANK_TOLERANCE = 1e-12
 #: Largest number of (pose, facet, sign vector) entries evaluated in one vectorised block
-#: (float64: 8 bytes each, a few temporaries): bounds the memory of a call to ~0.1-0.3 GB.
-BLOCK_ENTRIES = 1 << 22
+#: (float64: 8 bytes each, a few temporaries of 2 MiB): cache-sized, which is 1.6x faster per
+#: pose than blocks of 2^22 entries (32 MiB temporaries streamed through memory, and two
+#: workers competing for it); the margins are the same for any block size.
+BLOCK_ENTRIES = 1 << 18
 
 __all__ = [
     "BLOCK_ENTRIES",

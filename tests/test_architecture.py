@@ -44,7 +44,7 @@ LAZY = (
     "rpmap.areas_kernels", "rpmap.kinematics._kernels", "rpmap.kinematics.compiled",
     "rpmap.feasibility._kernels", "rpmap.control._kernels",
     "matplotlib", "scipy", "qpsolvers", "piqp", "osqp", "clarabel", "highspy", "daqp",
-    "joblib", "tqdm", "dask", "xarray", "numba", "optuna",
+    "joblib", "threadpoolctl", "tqdm", "dask", "xarray", "numba", "optuna",
 )  # fmt: skip
 
 

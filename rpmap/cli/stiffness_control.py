@@ -157,6 +157,14 @@ def load_config(ctx: click.Context, param: click.Parameter, value: str | None) -
     default=None,
     help="Write an HDF5 result file (format rpmap-stiffness).",
 )
+@click.option(
+    "-j",
+    "--jobs",
+    type=click.IntRange(min=1),
+    default=2,
+    show_default=True,
+    help="Worker processes solving chunks of the poses; the result is the same for any number.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 def control(
     robot_file,
@@ -181,6 +189,7 @@ def control(
     n_sweep,
     singular_threshold,
     output,
+    jobs,
     as_json,
 ) -> None:
     """Solve a stiffness control task at every pose (default: the robot's workspace grid).
@@ -189,7 +198,7 @@ def control(
     the drive forces T and the resulting K_Xa, K_Xp. Tasks refuse robots with too few drives.
     """
     from rpmap.io.stiffness import write_stiffness_study
-    from rpmap.stiffness.study import run_control_study
+    from rpmap.jobs.stiffness import study_stiffness
     from rpmap.stiffness.tasks import check_drive_count
 
     ctx = click.get_current_context()
@@ -204,10 +213,11 @@ def control(
     def floats(text, what, counts=None):
         return None if text is None else parse_floats(text, what, counts)
 
-    study = run_control_study(
+    study = study_stiffness(
         robot,
         task,
         choose_poses(robot, pose_texts, poses_file, grids, circle),
+        n_jobs=jobs,
         load=floats(load_text, "--load", (m,)),
         circle_load=circle_load,
         direction=floats(direction_text, "--direction", (m,)),

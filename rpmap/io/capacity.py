@@ -36,6 +36,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -82,6 +83,8 @@ FORMAT = KINDS["capacity"].format
 FORMAT_VERSION = KINDS["capacity"].version
 #: Rows of /capacity/margin per HDF5 chunk (at most; fewer for many sign vectors).
 MARGIN_CHUNK_ENTRIES = 1 << 18
+#: gzip level of /capacity/margin (h5py's default for ``compression="gzip"``).
+MARGIN_COMPRESSION_LEVEL = 4
 
 
 #: ``long_name`` of every dataset of a capacity file (and of the /capacity group of a map).
@@ -102,6 +105,64 @@ def _json_dict(value: Any) -> str | None:
     return json.dumps(value) if isinstance(value, dict) else None
 
 
+def margin_chunk_rows(n_poses: int, n_signs: int) -> int:
+    """Rows (poses) of one HDF5 chunk of /capacity/margin (P, S)."""
+    return max(1, min(int(n_poses), MARGIN_CHUNK_ENTRIES // max(1, int(n_signs))))
+
+
+@dataclass(frozen=True)
+class PackedMargin:
+    """Rows ``[start, start + len(blobs) * rows)`` of /capacity/margin as the dataset stores them:
+    one blob per HDF5 chunk, the float32 rows (the grid's last chunk padded with the fill value
+    NaN) deflated at :data:`MARGIN_COMPRESSION_LEVEL` — HDF5's gzip filter, byte for byte.
+
+    Compressed where the margins are computed (a map worker, in parallel), so that the process
+    writing the file only copies the chunks (:func:`write_capacity_rows`).
+    """
+
+    start: int
+    rows: int
+    blobs: tuple[bytes, ...]
+
+
+def pack_margin(margin: np.ndarray, start: int, n_poses: int) -> PackedMargin | None:
+    """The rows ``margin`` (p, S) from pose ``start`` on as whole HDF5 chunks of
+    /capacity/margin, or None when they do not cover whole chunks (written as arrays then)."""
+    count, n_signs = (int(k) for k in margin.shape)
+    rows = margin_chunk_rows(n_poses, n_signs)
+    if count == 0 or start % rows or (count % rows and start + count != n_poses):
+        return None
+    values = np.ascontiguousarray(margin, dtype=np.float32)
+    blobs = []
+    for r in range(0, count, rows):
+        part = values[r : r + rows]
+        if part.shape[0] < rows:  # the last chunk of the grid: HDF5 fills it with NaN
+            pad = np.full((rows - part.shape[0], n_signs), np.nan, dtype=np.float32)
+            part = np.concatenate([part, pad], axis=0)
+        blobs.append(zlib.compress(part.data, MARGIN_COMPRESSION_LEVEL))
+    return PackedMargin(int(start), rows, tuple(blobs))
+
+
+def unpack_margin(packed: PackedMargin, n_signs: int) -> np.ndarray:
+    """The rows of ``packed`` (whole chunks, the last one padded) as a float32 (rows, S) array."""
+    parts = [np.frombuffer(zlib.decompress(b), dtype=np.float32) for b in packed.blobs]
+    return np.concatenate(parts).reshape(-1, int(n_signs))
+
+
+def _takes_packed(d: Any, packed: PackedMargin) -> bool:
+    """Whether the margin dataset ``d`` stores chunks as ``packed`` has them (a file made by an
+    older version, to resume, may not)."""
+    return (
+        d.chunks == (packed.rows, d.shape[1])
+        and d.dtype == np.float32
+        and d.compression == "gzip"
+        and d.compression_opts == MARGIN_COMPRESSION_LEVEL
+        and not d.shuffle
+        and not d.fletcher32
+        and d.scaleoffset is None
+    )
+
+
 def create_capacity_group(f: Any, n_poses: int, n_signs: int, attrs: dict[str, Any]) -> None:
     """Create the /capacity datasets (filled with NaN / -1) in the open h5py file ``f``.
 
@@ -115,7 +176,7 @@ def create_capacity_group(f: Any, n_poses: int, n_signs: int, attrs: dict[str, A
         Attributes of /capacity/margin: ``unit`` (str), ``weights`` (m,), ``load`` (dict, stored
         as JSON), optionally ``method``, ``tolerances`` (dict, JSON).
     """
-    rows = max(1, min(int(n_poses), MARGIN_CHUNK_ENTRIES // max(1, int(n_signs))))
+    rows = margin_chunk_rows(n_poses, n_signs)
     g = f.require_group("capacity")
     d = g.create_dataset(
         "margin",
@@ -124,6 +185,7 @@ def create_capacity_group(f: Any, n_poses: int, n_signs: int, attrs: dict[str, A
         chunks=(rows, int(n_signs)) if n_poses else None,
         fillvalue=np.nan,
         compression="gzip" if n_poses else None,
+        compression_opts=MARGIN_COMPRESSION_LEVEL if n_poses else None,
     )
     set_attrs(d, attrs, _json_dict)
     unit = str(attrs.get("unit", ""))
@@ -139,11 +201,25 @@ def create_capacity_group(f: Any, n_poses: int, n_signs: int, attrs: dict[str, A
     attach_dimensions(bm, ("pose",))
 
 
-def write_capacity_rows(f: Any, start: int, chunk: dict[str, np.ndarray]) -> None:
+def write_capacity_rows(
+    f: Any, start: int, chunk: dict[str, np.ndarray], packed: PackedMargin | None = None
+) -> None:
     """Write the rows [start, start + len) of /capacity from ``chunk`` (see
-    :func:`rpmap.capacity.capacity_for_chunk`: margin (p, S), best_sign (p,), best_margin (p,))."""
-    stop = int(start) + int(chunk["margin"].shape[0])
-    f["capacity/margin"][start:stop] = np.asarray(chunk["margin"], dtype=np.float32)
+    :func:`rpmap.capacity.capacity_for_chunk`: margin (p, S), best_sign (p,), best_margin (p,)),
+    or with the margins as the compressed chunks ``packed`` instead (:func:`pack_margin` of the
+    same rows; ``chunk`` then needs no ``margin``): copied as they are when the dataset stores
+    its chunks so, else unpacked and written."""
+    stop = int(start) + int(chunk["best_sign"].shape[0])
+    margin = f["capacity/margin"]
+    if packed is not None and packed.start == int(start) and _takes_packed(margin, packed):
+        for i, blob in enumerate(packed.blobs):
+            margin.id.write_direct_chunk((packed.start + i * packed.rows, 0), blob)
+    else:
+        margin[start:stop] = (
+            np.asarray(chunk["margin"], dtype=np.float32)
+            if packed is None
+            else unpack_margin(packed, margin.shape[1])[: stop - int(start)]
+        )
     f["capacity/best_sign"][start:stop] = np.asarray(chunk["best_sign"], dtype=np.int32)
     f["capacity/best_margin"][start:stop] = np.asarray(chunk["best_margin"], dtype=np.float32)
 
@@ -164,7 +240,10 @@ class CapacityChunk:
         Shape (p,): the chunk's pose masks and σ_min/σ_max of J⁺ (0 where unreachable).
     capacity
         ``margin`` (p, S), ``best_sign`` (p,), ``best_margin`` (p,), see
-        :func:`rpmap.capacity.capacity_for_chunk`.
+        :func:`rpmap.capacity.capacity_for_chunk`; without ``margin`` when ``packed_margin``
+        holds the margins.
+    packed_margin
+        The margins compressed as the file stores them (:func:`pack_margin`), or None.
     """
 
     index: int
@@ -172,6 +251,7 @@ class CapacityChunk:
     singular: np.ndarray
     conditioning: np.ndarray
     capacity: dict[str, np.ndarray]
+    packed_margin: PackedMargin | None = None
 
 
 def _definition(
@@ -222,7 +302,7 @@ class CapacityWriter:
             f["work/reachable"][start:stop] = chunk.reachable
             f["work/singular"][start:stop] = chunk.singular
             f["work/conditioning"][start:stop] = chunk.conditioning
-            write_capacity_rows(f, start, chunk.capacity)
+            write_capacity_rows(f, start, chunk.capacity, chunk.packed_margin)
         f.flush()
         check_written(f)  # a chunk is marked done only when its data is on disk
         for chunk in chunks:

@@ -5,6 +5,8 @@ on it, and the cost model.
   a work-file writer (ordered writing, resume, bounded memory, the same file for any ``-j``);
 - :mod:`rpmap.jobs.areas`: :func:`map_areas`, the anti-backlash map;
 - :mod:`rpmap.jobs.capacity`: :func:`map_capacity`, the capacity margins over a grid;
+- :mod:`rpmap.jobs.stiffness`: ``study_stiffness``, a stiffness control study solved in chunks
+  of poses by worker processes (imported from there: the area maps do not need it);
 - :mod:`rpmap.jobs.cost`: time and size estimates from the engines' declared cost, and the
   resource checks.
 """

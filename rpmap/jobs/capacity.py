@@ -32,6 +32,7 @@ from rpmap.grid import (
 )
 from rpmap.io.capacity import (
     CapacityChunk,
+    pack_margin,
     CapacityFile,
     CapacityWriter,
     capacity_work_chunk_size,
@@ -40,10 +41,23 @@ from rpmap.io.capacity import (
     resume_capacity_work,
 )
 from rpmap.jobs.areas import DEFAULT_SINGULAR_THRESHOLD
-from rpmap.jobs.runner import DEFAULT_N_JOBS, run_chunks
+from rpmap.jobs.runner import DEFAULT_N_JOBS, TASK_POSES, run_chunks
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import Robot
 from rpmap.signs import sign_matrix, sign_string
+
+
+#: (pose, facet, sign vector) entries of a capacity task: ~0.1 s of work (the octapod: 56 facets
+#: x 256 sign vectors, about 70 µs per pose on this machine's cores, so one chunk of 1024 poses).
+#: Small tasks keep both workers busy to the end and the parent's writes spread over the run.
+TASK_ENTRIES = 1 << 24
+
+
+def capacity_task_poses(n: int, m: int) -> int:
+    """Poses per capacity task for n drives and m coordinates: :data:`TASK_ENTRIES` over the
+    facets C(n, m-1) times the sign vectors 2^n, at most the area maps' ``TASK_POSES``."""
+    entries = math.comb(n, max(0, m - 1)) * 2**n
+    return max(1, min(TASK_POSES, TASK_ENTRIES // max(1, entries)))
 
 
 @dataclass(frozen=True, eq=False)  # hashed by identity: joblib's dask backend hashes tasks
@@ -82,8 +96,19 @@ class CapacityChunks:
                 self.robot, kin.jacobian, self.signs, self.load, self.weights,
                 tested=reachable & ~singular, T_min=self.T_min, T_max=self.T_max,
             )
-            out.append(CapacityChunk(int(k), reachable, singular, conditioning, capacity))
+            # compressed here, in the worker: the process writing the file only copies it
+            packed = pack_margin(capacity["margin"], int(k) * self.chunk_size, self.n_poses)
+            if packed is not None:  # sent once, compressed
+                capacity = {key: v for key, v in capacity.items() if key != "margin"}
+            out.append(
+                CapacityChunk(int(k), reachable, singular, conditioning, capacity, packed)
+            )
         return out
+
+    @property
+    def n_poses(self) -> int:
+        """Poses of the grid."""
+        return math.prod(grid_shape(self.axes))
 
 
 def map_capacity(
@@ -203,6 +228,7 @@ def map_capacity(
         n_jobs=n_jobs,
         backend=backend,
         scheduler=scheduler,
+        task_poses=capacity_task_poses(n, m),
         progress=f"{robot.name} capacity" if progress else None,
         finish=CapacityWriter.finalize,
     )

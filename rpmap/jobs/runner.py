@@ -21,6 +21,13 @@ tasks whose work is all in nogil compiled kernels: no worker start-up, no pickli
 the same tasks on a Dask distributed cluster through joblib's Dask backend (``pip install
 "rpmap[dask]"``), given the scheduler address (``tcp://host:8786``). Results come back in
 submission order for all, so the file is identical.
+
+BLAS threads: every task computes with :data:`BLAS_THREADS` (one) BLAS thread — the workers are
+the parallelism. Left alone, numpy's OpenBLAS starts a thread per core in every worker (and in
+the ``-j 1`` process), which oversubscribes the cores and spins between the small matrix
+products of the capacity and stiffness tasks: measured, 1.6x the CPU time per pose of one
+thread. Matrix products split rows and columns among threads, never the sums, so the results
+do not depend on it.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ import os
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar
 
 from rpmap.errors import RpmapError
@@ -39,6 +47,8 @@ DEFAULT_N_JOBS = 2
 TASK_POSES = 32768
 # Execution backends of the maps (as the user names them; "threading" is chosen by the job).
 BACKENDS = ("loky", "dask")
+# BLAS threads per worker (numpy's matrix products inside the tasks).
+BLAS_THREADS = 1
 
 R = TypeVar("R")
 R_contra = TypeVar("R_contra", contravariant=True)
@@ -71,8 +81,10 @@ class ChunkWriter(Protocol[R_contra]):
         ...
 
 
-def task_groups(pending: Sequence[int], chunk_size: int, n_jobs: int) -> list[list[int]]:
-    """Consecutive pending chunks grouped into tasks of about ``TASK_POSES`` poses.
+def task_groups(
+    pending: Sequence[int], chunk_size: int, n_jobs: int, task_poses: int = TASK_POSES
+) -> list[list[int]]:
+    """Consecutive pending chunks grouped into tasks of about ``task_poses`` poses.
 
     With few chunks, tasks are made smaller so every worker gets some (at least 2 per worker
     when there are enough chunks). With ``n_jobs == 1`` (in process, nothing to amortise) every
@@ -80,7 +92,7 @@ def task_groups(pending: Sequence[int], chunk_size: int, n_jobs: int) -> list[li
     """
     if n_jobs == 1:
         return [[int(k)] for k in pending]
-    per_task = max(1, TASK_POSES // max(1, chunk_size))
+    per_task = max(1, task_poses // max(1, chunk_size))
     balanced = max(1, len(pending) // max(1, 2 * n_jobs))
     per_task = min(per_task, balanced)
     return [list(pending[i : i + per_task]) for i in range(0, len(pending), per_task)]
@@ -117,21 +129,52 @@ def _worker_count(n_jobs: int, backend: str, client: Any) -> int:
     return n_jobs if n_jobs > 0 else max(1, os.cpu_count() or 1)
 
 
-def _run_tasks(tasks: Iterable[Any], n_jobs: int, backend: str) -> Iterator[Any]:
-    """Run joblib tasks, yielding their results in submission order."""
-    from joblib import Parallel, parallel_config
+@dataclass(frozen=True, eq=False)  # hashed by identity, as the tasks (joblib's dask backend)
+class _OneBlasThread:
+    """A task run with :data:`BLAS_THREADS` BLAS threads, wherever it runs (a Dask worker)."""
 
-    if backend == "dask":
+    task: Any
+
+    def __call__(self, chunk_indices: Sequence[int]) -> Any:
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(limits=BLAS_THREADS, user_api="blas"):
+            return self.task(chunk_indices)
+
+
+def _run_tasks(
+    task: Callable[[Sequence[int]], Any], groups: Sequence[Sequence[int]], n_jobs: int,
+    backend: str,
+) -> Iterator[Any]:
+    """Run ``task`` on every group of chunk indices, yielding the results in submission order,
+    each task with :data:`BLAS_THREADS` BLAS threads."""
+    from joblib import Parallel, delayed, parallel_config
+
+    if backend == "dask":  # limited in the task: the workers are other processes, elsewhere
+        limited = _OneBlasThread(task)
         with parallel_config(backend="dask", n_jobs=n_jobs if n_jobs > 1 else -1):
-            yield from Parallel(return_as="generator", pre_dispatch="2*n_jobs")(tasks)
+            yield from Parallel(return_as="generator", pre_dispatch="2*n_jobs")(
+                delayed(limited)(group) for group in groups
+            )
         return
-    if n_jobs == 1:  # in process: no pickling, no worker start-up
-        yield from Parallel(n_jobs=1, return_as="generator")(tasks)
+    tasks = (delayed(task)(group) for group in groups)
+    if n_jobs != 1 and backend != "threading":  # loky: set in the workers' environment
+        with parallel_config(backend="loky", inner_max_num_threads=BLAS_THREADS):
+            yield from Parallel(n_jobs=n_jobs, return_as="generator", pre_dispatch="2*n_jobs")(
+                tasks
+            )
         return
-    yield from Parallel(
-        n_jobs=n_jobs, return_as="generator", pre_dispatch="2*n_jobs",
-        backend="threading" if backend == "threading" else None,
-    )(tasks)
+    from threadpoolctl import threadpool_limits
+
+    # in this process (one thread, or threads sharing its BLAS): limited here, once
+    with threadpool_limits(limits=BLAS_THREADS, user_api="blas"):
+        if n_jobs == 1:  # no pickling, no worker start-up
+            yield from Parallel(n_jobs=1, return_as="generator")(tasks)
+        else:
+            yield from Parallel(
+                n_jobs=n_jobs, return_as="generator", pre_dispatch="2*n_jobs",
+                backend="threading",
+            )(tasks)
 
 
 @contextmanager
@@ -166,6 +209,7 @@ def run_chunks(
     backend: str = "loky",
     scheduler: str | None = None,
     threads: bool = False,
+    task_poses: int = TASK_POSES,
     warm_up: Callable[[], object] | None = None,
     progress: str | None = None,
     finish: Callable[[W], object],
@@ -181,10 +225,16 @@ def run_chunks(
         up. The writer's ``close()`` is called at the end whatever happens (the work file stays
         incomplete unless ``finish`` completed it).
     n_chunks, chunk_size
-        Chunks of the whole grid and poses per chunk (tasks group ~``TASK_POSES`` poses).
+        Chunks of the whole grid and poses per chunk.
+    task_poses
+        Poses per task (whole chunks, at least one): enough that a task's fixed costs (sending
+        it and its results, joblib's dispatch) stay small next to its work, few enough that
+        every worker gets several tasks — :data:`TASK_POSES` for the microseconds per pose of
+        the area maps, fewer for costlier poses.
     n_jobs
         Workers; results do not depend on it. With the dask backend, values > 1 limit the
-        tasks run at once; 1 or -1 use every worker thread of the cluster.
+        tasks run at once; 1 or -1 use every worker thread of the cluster. With loky, a job of
+        one task runs in this process (starting workers would cost more than it).
     backend, scheduler
         ``"loky"`` or ``"dask"`` (see :func:`check_backend`); the Dask scheduler address (None:
         a local cluster).
@@ -203,8 +253,6 @@ def run_chunks(
         Unknown backend, a scheduler without the dask backend, dask not installed, or a
         scheduler that cannot be reached.
     """
-    from joblib import delayed
-
     check_backend(backend, scheduler)
     client = _dask_client(scheduler) if backend == "dask" else None
     try:
@@ -214,14 +262,15 @@ def run_chunks(
             with _progress_bar(progress, n_chunks, n_chunks - len(pending)) as bar:
                 if pending:
                     workers = _worker_count(n_jobs, backend, client)
-                    groups = task_groups(pending, chunk_size, workers)
-                    local = backend
-                    if backend == "loky" and threads:
+                    groups = task_groups(pending, chunk_size, workers, task_poses)
+                    local, jobs = backend, n_jobs
+                    if backend == "loky" and len(groups) == 1:
+                        jobs = 1  # one task: in this process, no workers to start
+                    elif backend == "loky" and threads:
                         local = "threading"
                         if warm_up is not None:
                             warm_up()
-                    tasks = (delayed(task)(group) for group in groups)
-                    for chunks in _run_tasks(tasks, n_jobs, local):
+                    for chunks in _run_tasks(task, groups, jobs, local):
                         writer.write_chunks(chunks)
                         if bar is not None:
                             bar.update(len(chunks))
