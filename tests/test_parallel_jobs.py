@@ -1,0 +1,153 @@
+"""The chunk runner's parallel paths: one BLAS thread per task wherever it runs, a one-task job in
+this process, capacity margins compressed in the workers stored byte for byte as HDF5 would
+store them, and a stiffness study in chunks equal to the study of all poses at once."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, fields
+
+import h5py
+import numpy as np
+import pytest
+
+from rpmap.io.base import add_dimension, add_pose_dimension
+from rpmap.io.capacity import (
+    create_capacity_group,
+    margin_chunk_rows,
+    pack_margin,
+    unpack_margin,
+    write_capacity_rows,
+)
+from rpmap.jobs.runner import run_chunks
+from rpmap.jobs.stiffness import study_stiffness
+from rpmap.robot import load_robot
+from rpmap.stiffness.study import circle_poses, grid_poses, run_control_study
+from tests.conftest import ROOT
+
+
+@dataclass(frozen=True, eq=False)
+class BlasThreads:
+    """A task reporting, per chunk, the BLAS threads it ran with and its process id."""
+
+    def __call__(self, chunk_indices):
+        from threadpoolctl import threadpool_info
+
+        blas = [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
+        np.ones((64, 64)) @ np.ones((64, 64))  # BLAS loaded and used
+        return [(int(k), max(blas, default=1), os.getpid()) for k in chunk_indices]
+
+
+class Collect:
+    def __init__(self, n):
+        self.results = {}
+        self.n = n
+
+    @property
+    def pending_chunks(self):
+        return [k for k in range(self.n) if k not in self.results]
+
+    def write_chunks(self, chunks):
+        self.results.update({k: rest for k, *rest in chunks})
+
+    def close(self):
+        pass
+
+
+def _run(n_chunks, n_jobs):
+    writer = Collect(n_chunks)
+    run_chunks(
+        BlasThreads(), lambda: writer, n_chunks=n_chunks, chunk_size=1, n_jobs=n_jobs,
+        task_poses=1, finish=lambda w: None,
+    )  # fmt: skip
+    return writer.results
+
+
+@pytest.mark.parametrize("n_jobs", [1, 2])
+def test_tasks_compute_with_one_blas_thread(n_jobs):
+    results = _run(6, n_jobs)
+    assert sorted(results) == list(range(6))
+    assert {threads for threads, _ in results.values()} == {1}
+    if n_jobs == 2:  # in worker processes
+        assert os.getpid() not in {pid for _, pid in results.values()}
+
+
+def test_a_job_of_one_task_runs_in_this_process():
+    results = _run(1, 2)
+    assert results[0][1] == os.getpid()
+
+
+def _stored_chunks(path):
+    with h5py.File(path, "r") as f:
+        d = f["capacity/margin"]
+        rows = d.chunks[0]
+        raw = [d.id.read_direct_chunk((r, 0)) for r in range(0, d.shape[0], rows)]
+        return raw, d[()]
+
+
+@pytest.mark.parametrize("n_poses, n_signs", [(2500, 256), (20000, 16)])
+def test_packed_margins_are_stored_as_hdf5_stores_them(tmp_path, n_poses, n_signs):
+    rng = np.random.default_rng(1)
+    margin = rng.normal(size=(n_poses, n_signs)).astype(np.float32)
+    margin[rng.random(margin.shape) < 0.1] = np.nan
+    rows = margin_chunk_rows(n_poses, n_signs)
+    assert n_poses % rows  # the grid ends inside a chunk (padded to a whole one)
+    attrs = {"unit": "N", "weights": np.ones(2), "load": {}}
+    paths = {}
+    for how in ("h5py", "packed"):
+        paths[how] = tmp_path / f"{how}.h5"
+        with h5py.File(paths[how], "w") as f:
+            add_pose_dimension(f, n_poses)
+            add_dimension(f, "sign", n_signs, "sign vector")
+            create_capacity_group(f, n_poses, n_signs, attrs)
+            for start in range(0, n_poses, rows):
+                part = margin[start : start + rows]
+                chunk = {"margin": part, "best_sign": np.zeros(len(part), np.int32),
+                         "best_margin": np.zeros(len(part), np.float32)}  # fmt: skip
+                packed = pack_margin(part, start, n_poses) if how == "packed" else None
+                if packed is not None:
+                    del chunk["margin"]
+                write_capacity_rows(f, start, chunk, packed)
+    raw_h5py, values_h5py = _stored_chunks(paths["h5py"])
+    raw_packed, values_packed = _stored_chunks(paths["packed"])
+    assert raw_packed == raw_h5py  # the same bytes on disk, the last chunk too
+    assert np.array_equal(values_packed, margin, equal_nan=True)
+    assert np.array_equal(values_h5py, margin, equal_nan=True)
+
+
+def test_packed_margins_fall_back_to_arrays_where_chunks_do_not_line_up(tmp_path):
+    rng = np.random.default_rng(2)
+    margin = rng.normal(size=(300, 256)).astype(np.float32)
+    assert pack_margin(margin[10:20], 10, 300) is None  # not whole chunks
+    packed = pack_margin(margin, 0, 300)
+    assert np.array_equal(unpack_margin(packed, 256)[:300], margin)
+    with h5py.File(tmp_path / "other.h5", "w") as f:  # a file chunked otherwise (older rpmap)
+        d = f.create_dataset("capacity/margin", shape=(300, 256), dtype=np.float32,
+                             chunks=(100, 256), compression="gzip")  # fmt: skip
+        f.create_dataset("capacity/best_sign", shape=(300,), dtype=np.int32)
+        f.create_dataset("capacity/best_margin", shape=(300,), dtype=np.float32)
+        chunk = {"best_sign": np.zeros(300, np.int32), "best_margin": np.zeros(300, np.float32)}
+        write_capacity_rows(f, 0, chunk, packed)
+        assert np.array_equal(d[()], margin)
+
+
+def _same(a, b):
+    if hasattr(a, "__dataclass_fields__"):
+        return all(_same(getattr(a, f.name), getattr(b, f.name)) for f in fields(a))
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True)
+    return a == b
+
+
+def test_stiffness_study_in_chunks_is_the_study_of_all_poses():
+    robot = load_robot(ROOT / "robots" / "planar_4rr.yaml")
+    poses = grid_poses(robot, ["x=0.05:0.45:9", "y=0.05:0.45:8"])
+    options = {"load": np.array([4.0, 4.0]), "direction": np.array([1.0, 2.0]), "n_directions": 3}
+    whole = run_control_study(robot, "max-directional", poses, **options)
+    assert whole.result.solved.sum() > 10
+    parallel = study_stiffness(robot, "max-directional", poses, n_jobs=2, chunk_size=5, **options)
+    assert _same(parallel, whole)
+    circle = circle_poses(robot, np.array([0.25, 0.25, 0.05, 40]))
+    whole = run_control_study(robot, "isotropic", circle, circle_load=10.0)
+    in_chunks = study_stiffness(robot, "isotropic", circle, n_jobs=1, chunk_size=7, circle_load=10.0)
+    assert _same(in_chunks, whole)
