@@ -7,20 +7,27 @@ A job is a grid cut into chunks of consecutive poses (C order) and two things:
 - a **writer** (:class:`ChunkWriter`): the work file, which knows the chunks still pending and
   stores results as they arrive (in the parent).
 
-Chunks run through ``joblib.Parallel(return_as="generator")``, which yields them **in submission
-order**, so the parent writes them in order and the file is the same for any ``n_jobs`` and any
-backend. Every result is flushed to the work file as it arrives; an interrupted run is continued
+Chunks run through ``joblib.Parallel(return_as="generator")`` (or the forked pool below), which
+yields them **in submission order**, so the parent writes them in order and the file is the same
+for any ``n_jobs`` and any backend. Every result is flushed to the work file as it arrives; an interrupted run is continued
 from the writer's pending chunks (``--resume``). At most ``2 * n_jobs`` tasks are in flight
 (joblib's ``pre_dispatch``), so memory is bounded by the tasks, not by the grid.
 
 A task call covers several consecutive chunks, about ``TASK_POSES`` poses, so the per-task costs
 (pickling the robot and engine, joblib dispatch) stay small next to the work.
 
-Backends: ``"loky"`` (joblib's default, worker processes on this machine), ``"threading"`` (for
-tasks whose work is all in nogil compiled kernels: no worker start-up, no pickling) or ``"dask"``:
-the same tasks on a Dask distributed cluster through joblib's Dask backend (``pip install
-"rpmap[dask]"``), given the scheduler address (``tcp://host:8786``). Results come back in
-submission order for all, so the file is identical.
+Backends: ``"loky"`` (worker processes on this machine), ``"threading"`` (for tasks whose work
+is all in nogil compiled kernels: no worker start-up, no pickling) or ``"dask"``: the same tasks
+on a Dask distributed cluster through joblib's Dask backend (``pip install "rpmap[dask]"``),
+given the scheduler address (``tcp://host:8786``). Results come back in submission order for
+all, so the file is identical.
+
+Worker processes on Linux are **forked** from this process (a ``multiprocessing`` pool made
+before any thread of the run starts; the workers ignore SIGINT): they start in milliseconds with
+its modules imported and its kernels loaded (``warm_up`` runs first, once), where joblib's loky
+workers each start an interpreter and import rpmap, numpy and scipy again — about 1 s of both
+cores, measured, a tenth of a 20 s capacity map at ``-j 2``. The task reaches them by
+inheritance, not pickled. Elsewhere (or with ``RPMAP_NO_FORK=1``) they are loky's.
 
 BLAS threads: every task computes with :data:`BLAS_THREADS` (one) BLAS thread — the workers are
 the parallelism. Left alone, numpy's OpenBLAS starts a thread per core in every worker (and in
@@ -32,6 +39,7 @@ do not depend on it.
 
 from __future__ import annotations
 
+import itertools
 import os
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -158,7 +166,8 @@ def _run_tasks(
             )
         return
     tasks = (delayed(task)(group) for group in groups)
-    if n_jobs != 1 and backend != "threading":  # loky: set in the workers' environment
+    fork = _fork_context()
+    if n_jobs != 1 and backend != "threading" and fork is None:  # loky: in the workers' env
         with parallel_config(backend="loky", inner_max_num_threads=BLAS_THREADS):
             yield from Parallel(n_jobs=n_jobs, return_as="generator", pre_dispatch="2*n_jobs")(
                 tasks
@@ -166,15 +175,74 @@ def _run_tasks(
         return
     from threadpoolctl import threadpool_limits
 
-    # in this process (one thread, or threads sharing its BLAS): limited here, once
+    # in this process (one thread, or threads sharing its BLAS), or inherited by the workers
+    # forked from it: limited here, once
     with threadpool_limits(limits=BLAS_THREADS, user_api="blas"):
         if n_jobs == 1:  # no pickling, no worker start-up
             yield from Parallel(n_jobs=1, return_as="generator")(tasks)
-        else:
+        elif backend == "threading":
             yield from Parallel(
                 n_jobs=n_jobs, return_as="generator", pre_dispatch="2*n_jobs",
                 backend="threading",
             )(tasks)
+        else:  # forked workers: they start with this process's modules and kernels loaded
+            yield from _run_forked(task, groups, n_jobs, fork)
+
+
+#: The task of the running _run_forked: the workers forked from this process find it here.
+_FORKED_TASK: Any = None
+
+
+def _call_forked(group: Sequence[int]) -> Any:
+    return _FORKED_TASK(group)
+
+
+def _run_forked(
+    task: Callable[[Sequence[int]], Any], groups: Sequence[Sequence[int]], n_jobs: int,
+    context: Any,
+) -> Iterator[Any]:
+    """``task`` of every group in ``n_jobs`` processes forked from this one, the results in
+    submission order, at most ``2 * n_jobs`` tasks in flight. The workers inherit the task (it
+    is not pickled) and ignore SIGINT (Ctrl-C interrupts this process, which ends them)."""
+    global _FORKED_TASK
+    import signal
+    from collections import deque
+
+    if _FORKED_TASK is not None or context.current_process().daemon:  # inside a worker
+        yield from (task(group) for group in groups)
+        return
+    _FORKED_TASK = task
+    try:
+        pool = context.Pool(
+            n_jobs, initializer=signal.signal, initargs=(signal.SIGINT, signal.SIG_IGN)
+        )
+    finally:
+        _FORKED_TASK = None  # the forked workers keep their copy
+    try:
+        todo = iter(groups)
+        first = itertools.islice(todo, 2 * n_jobs)
+        in_flight = deque(pool.apply_async(_call_forked, (group,)) for group in first)
+        while in_flight:
+            result = in_flight.popleft().get()
+            for group in itertools.islice(todo, 1):
+                in_flight.append(pool.apply_async(_call_forked, (group,)))
+            yield result
+        pool.close()
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+def _fork_context() -> Any:
+    """multiprocessing's "fork" context on Linux (workers forked from this process start at
+    once: no interpreter to start, nothing to import or load again), else None (loky)."""
+    import multiprocessing
+
+    if not sys.platform.startswith("linux") or os.environ.get("RPMAP_NO_FORK"):
+        return None
+    if "fork" not in multiprocessing.get_all_start_methods():  # pragma: no cover
+        return None
+    return multiprocessing.get_context("fork")
 
 
 @contextmanager
@@ -266,9 +334,10 @@ def run_chunks(
                     local, jobs = backend, n_jobs
                     if backend == "loky" and len(groups) == 1:
                         jobs = 1  # one task: in this process, no workers to start
-                    elif backend == "loky" and threads:
-                        local = "threading"
-                        if warm_up is not None:
+                    elif backend == "loky" and (threads or _fork_context() is not None):
+                        if threads:
+                            local = "threading"
+                        if warm_up is not None:  # once, before the threads or forks need it
                             warm_up()
                     for chunks in _run_tasks(task, groups, jobs, local):
                         writer.write_chunks(chunks)
