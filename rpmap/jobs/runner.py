@@ -40,8 +40,11 @@ do not depend on it.
 from __future__ import annotations
 
 import itertools
+import multiprocessing
 import os
+import signal
 import sys
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -205,9 +208,6 @@ def _run_forked(
     submission order, at most ``2 * n_jobs`` tasks in flight. The workers inherit the task (it
     is not pickled) and ignore SIGINT (Ctrl-C interrupts this process, which ends them)."""
     global _FORKED_TASK
-    import signal
-    from collections import deque
-
     if _FORKED_TASK is not None or context.current_process().daemon:  # inside a worker
         yield from (task(group) for group in groups)
         return
@@ -236,8 +236,6 @@ def _run_forked(
 def _fork_context() -> Any:
     """multiprocessing's "fork" context on Linux (workers forked from this process start at
     once: no interpreter to start, nothing to import or load again), else None (loky)."""
-    import multiprocessing
-
     if not sys.platform.startswith("linux") or os.environ.get("RPMAP_NO_FORK"):
         return None
     if "fork" not in multiprocessing.get_all_start_methods():  # pragma: no cover
