@@ -157,8 +157,22 @@ def _run_tasks(
     task: Callable[[Sequence[int]], Any], groups: Sequence[Sequence[int]], n_jobs: int,
     backend: str,
 ) -> Iterator[Any]:
-    """Run ``task`` on every group of chunk indices, yielding the results in submission order,
-    each task with :data:`BLAS_THREADS` BLAS threads."""
+    """Run ``task`` on every group of chunk indices, each with :data:`BLAS_THREADS` BLAS threads,
+    yielding lists of consecutive task results in submission order (what was ready: the forked
+    pool hands over every finished task at once, written together)."""
+    for result in _run_each(task, groups, n_jobs, backend):
+        yield result if isinstance(result, _Ready) else [result]
+
+
+class _Ready(list):
+    """Several consecutive task results (from :func:`_run_forked`)."""
+
+
+def _run_each(
+    task: Callable[[Sequence[int]], Any], groups: Sequence[Sequence[int]], n_jobs: int,
+    backend: str,
+) -> Iterator[Any]:
+    """The results of :func:`_run_tasks` one task at a time (the forked pool: _Ready lists)."""
     from joblib import Parallel, delayed, parallel_config
 
     if backend == "dask":  # limited in the task: the workers are other processes, elsewhere
@@ -205,11 +219,12 @@ def _run_forked(
     context: Any,
 ) -> Iterator[Any]:
     """``task`` of every group in ``n_jobs`` processes forked from this one, the results in
-    submission order, at most ``2 * n_jobs`` tasks in flight. The workers inherit the task (it
-    is not pickled) and ignore SIGINT (Ctrl-C interrupts this process, which ends them)."""
+    submission order (each time every finished one: a :class:`_Ready` list), at most
+    ``2 * n_jobs`` tasks in flight. The workers inherit the task (it is not pickled) and ignore
+    SIGINT (Ctrl-C interrupts this process, which ends them)."""
     global _FORKED_TASK
     if _FORKED_TASK is not None or context.current_process().daemon:  # inside a worker
-        yield from (task(group) for group in groups)
+        yield from (_Ready([task(group)]) for group in groups)
         return
     _FORKED_TASK = task
     try:
@@ -223,10 +238,12 @@ def _run_forked(
         first = itertools.islice(todo, 2 * n_jobs)
         in_flight = deque(pool.apply_async(_call_forked, (group,)) for group in first)
         while in_flight:
-            result = in_flight.popleft().get()
-            for group in itertools.islice(todo, 1):
+            ready = _Ready([in_flight.popleft().get()])
+            while in_flight and in_flight[0].ready():  # written together: one flush
+                ready.append(in_flight.popleft().get())
+            for group in itertools.islice(todo, len(ready)):  # the workers go on meanwhile
                 in_flight.append(pool.apply_async(_call_forked, (group,)))
-            yield result
+            yield ready
         pool.close()
     finally:
         pool.terminate()
@@ -337,7 +354,8 @@ def run_chunks(
                             local = "threading"
                         if warm_up is not None:  # once, before the threads or forks need it
                             warm_up()
-                    for chunks in _run_tasks(task, groups, jobs, local):
+                    for ready in _run_tasks(task, groups, jobs, local):
+                        chunks = [chunk for result in ready for chunk in result]
                         writer.write_chunks(chunks)
                         if bar is not None:
                             bar.update(len(chunks))

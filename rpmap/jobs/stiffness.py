@@ -143,7 +143,8 @@ def study_stiffness(
         Worker processes (see :func:`rpmap.jobs.runner.run_chunks`); 1, or fewer than
         :data:`MIN_CHUNKS_PER_WORKER` chunks per worker: in this process.
     chunk_size
-        Poses per chunk; None: :func:`study_chunk_size` of the task.
+        Poses per chunk; None: :func:`study_chunk_size` of the task with workers,
+        :data:`EQUATION_CHUNK_POSES` in this process.
     progress
         Show a tqdm bar on stderr (only when stderr is a terminal).
 
@@ -157,12 +158,15 @@ def study_stiffness(
     size = study_chunk_size(task, options.get("n_sweep")) if chunk_size is None else chunk_size
     if size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {size}")
+    if n_jobs != 1 and math.ceil(P / size) < MIN_CHUNKS_PER_WORKER * max(2, n_jobs):
+        n_jobs = 1  # too little work to pay for starting workers
+    if n_jobs == 1 and chunk_size is None:
+        size = EQUATION_CHUNK_POSES  # in this process: chunks only bound the memory
     if P <= size:
         return run_control_study(robot, task, pose_set, **options)
+    if n_jobs != 1:  # bad options: raised here, once, before any worker starts
+        run_control_study(robot, task, _part(pose_set, 0, 1), **options)
     n_chunks = math.ceil(P / size)
-    if n_jobs != 1 and n_chunks < MIN_CHUNKS_PER_WORKER * max(2, n_jobs):
-        n_jobs = 1  # too little work to pay for starting workers
-    run_control_study(robot, task, _part(pose_set, 0, 1), **options)  # bad options: now, once
     collected = _Collected(n_chunks)
     run_chunks(
         StudyChunks(robot, task, _sent(pose_set), size, dict(options)),
