@@ -45,6 +45,7 @@ LAZY = (
     "rpmap.feasibility._kernels", "rpmap.control._kernels",
     "matplotlib", "scipy", "qpsolvers", "piqp", "osqp", "clarabel", "highspy", "daqp",
     "joblib", "threadpoolctl", "tqdm", "dask", "xarray", "numba", "optuna",
+    "ctypes",  # glibc's malloc_trim, Linux only (rpmap.io.areas)
 )  # fmt: skip
 
 

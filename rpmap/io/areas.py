@@ -48,6 +48,7 @@ capacity/best_* (pose). The work file has the same dimensions (work/* along pose
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -462,6 +463,7 @@ class MapWriter:
                 _write_bits(good_ds, a, good_slab, run_all)
                 if len(slabs) > 1:
                     good_slab = None
+                    release_freed_memory()
 
             with_good = np.flatnonzero(good_count > 0)
             K = int(with_good.size)
@@ -539,6 +541,7 @@ class MapWriter:
 
                         for k, part in zip(members, run_all(label_slab, members), strict=True):
                             stitchers[k].add(*part)
+                        release_freed_memory()
                     final = {k: stitchers[k].finish() for k in members}
                     for k in members:
                         found[k] = final[k][1:]
@@ -564,6 +567,7 @@ class MapWriter:
 
                         for k, blob in zip(members, run_all(relabel_slab, members), strict=True):
                             write_labels(k, r0, blob)
+                        release_freed_memory()
                     del stitchers, final
             good_slab = None
 
@@ -637,6 +641,30 @@ STITCH_BYTES = 2**26
 BITS_COMPRESSION_LEVEL = 1
 BITS_CHUNK_ROWS = 65536
 BITS_CHUNK_BYTES = 2**21
+
+
+def release_freed_memory() -> None:
+    """Hand the memory freed so far back to the system (glibc's ``malloc_trim``; nothing
+    elsewhere). Called after each finalize slab: glibc keeps freed blocks below its adaptive
+    mmap threshold (up to 32 MiB, a slab's arrays) on its heap, and over the slabs of a large
+    grid they added up to ≈ 40 MB of peak memory (360 MB at 4·10⁶ octapod poses, 320 with it);
+    one call costs well under a millisecond."""
+    trim = _malloc_trim()
+    if trim is not None:
+        trim(0)
+
+
+@functools.cache
+def _malloc_trim() -> Any:
+    """glibc's ``malloc_trim``, or None (another platform or C library)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        import ctypes
+
+        return ctypes.CDLL("libc.so.6").malloc_trim
+    except (OSError, AttributeError):
+        return None
 
 
 def slab_rows(shape: Sequence[int], n_bytes: int) -> int:
