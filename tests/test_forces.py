@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 from rpmap.forces.distribution import (
+    BOUND_TOL,
     EQUILIBRIUM_TOL,
     STATUS_INFEASIBLE,
     STATUS_SOLVED,
@@ -85,8 +86,9 @@ def test_qp_verified_and_agrees_with_lp(seed, shape, bounded):
             T = res.T[p]
             scale = max(np.max(np.abs(F[p])), np.max(np.abs(J[p].T) @ np.abs(T)))
             assert np.max(np.abs(J[p].T @ T - F[p])) <= EQUILIBRIUM_TOL * scale
-            assert np.all(s * T >= lo * (1 - 1e-9))
-            assert np.all(s * T <= hi * (1 + 1e-9))
+            # the bounds as documented: within BOUND_TOL·(1 + |bound|) (a solver's last digits)
+            assert np.all(s * T >= lo - BOUND_TOL * (1 + lo))
+            assert np.all(s * T <= hi + BOUND_TOL * (1 + hi))
             assert np.all(np.sign(T) == s)
         else:
             assert np.all(np.isnan(res.T[p]))

@@ -12,7 +12,10 @@ from rpmap.robot import load_robot, load_robot_text
 from rpmap.robot.platform import anchor_points
 from tests.leg_kinds import KIND_TEST_DATA, kinds_in
 
-FD_STEP = 1e-6
+# Richardson-extrapolated central differences (steps h and h/2): truncation error O(h⁴), rounding
+# ~ eps/h ≈ 1e-11, so the oracle itself is far below the tolerance it checks (a plain central
+# difference with h = 1e-6 is only good to ~1e-6 on ill-scaled random chains).
+FD_STEP = 2e-5
 FD_TOLERANCE = 1e-6  # relative, as the issue asks
 
 
@@ -25,19 +28,28 @@ def wrap(a):
     return np.angle(np.exp(1j * a))
 
 
+def _central(robot, poses, i, h):
+    """Central differences of φ and J⁺ along coordinate i with step h, and where both ends exist."""
+    step = np.zeros(robot.m)
+    step[i] = h
+    plus = evaluate_kinematics(robot, poses + step)
+    minus = evaluate_kinematics(robot, poses - step)
+    dphi = wrap(plus.phi - minus.phi) / (2 * h)
+    djac = (plus.jacobian - minus.jacobian) / (2 * h)
+    return dphi, djac, plus.reachable & minus.reachable
+
+
 def fd_errors(robot, poses):
     """Largest relative errors of J⁺ against FD of Φ and of the Hessians against FD of J⁺."""
     kin = evaluate_kinematics(robot, poses)
     ok = kin.reachable
     jac_err = hes_err = 0.0
     for i in range(robot.m):
-        step = np.zeros(robot.m)
-        step[i] = FD_STEP
-        plus = evaluate_kinematics(robot, poses + step)
-        minus = evaluate_kinematics(robot, poses - step)
-        both = ok & plus.reachable & minus.reachable
-        dphi = wrap(plus.phi - minus.phi) / (2 * FD_STEP)
-        djac = (plus.jacobian - minus.jacobian) / (2 * FD_STEP)
+        dphi_h, djac_h, ok_h = _central(robot, poses, i, FD_STEP)
+        dphi_2, djac_2, ok_2 = _central(robot, poses, i, FD_STEP / 2)
+        both = ok & ok_h & ok_2
+        dphi = (4 * dphi_2 - dphi_h) / 3
+        djac = (4 * djac_2 - djac_h) / 3
         jscale = np.abs(kin.jacobian[both]).max(initial=1e-300)
         hscale = np.abs(kin.hessian[both]).max(initial=1e-300)
         jac_err = max(
