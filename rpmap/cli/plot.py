@@ -6,6 +6,19 @@ import click
 
 from rpmap.cli import LazyGroup
 
+#: The result file every plot command draws from.
+result_argument = click.argument(
+    "result_file", metavar="RESULT.h5", type=click.Path(dir_okay=False)
+)
+#: The figure file, for plots whose result file suggests no name of its own.
+figure_option = click.option(
+    "-o",
+    "--output",
+    required=True,
+    type=click.Path(dir_okay=False),
+    help="Figure file (.png, .svg, .pdf).",
+)
+
 # (module, attribute) of every plot sub-command.
 PLOTS: list[tuple[str, str]] = [
     ("rpmap.cli.plot_areas", "areas"),

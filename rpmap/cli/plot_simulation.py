@@ -4,16 +4,12 @@ from __future__ import annotations
 
 import click
 
+from rpmap.cli.plot import figure_option, result_argument
+
 
 @click.command()
-@click.argument("result_file", metavar="RESULT.h5", type=click.Path(dir_okay=False))
-@click.option(
-    "-o",
-    "--output",
-    required=True,
-    type=click.Path(dir_okay=False),
-    help="Figure file (.png, .svg, .pdf).",
-)
+@result_argument
+@figure_option
 def simulation(result_file: str, output: str) -> None:
     """Tracking error, then per drive the torques commanded and transmitted, with the intervals
     without gear contact shaded."""

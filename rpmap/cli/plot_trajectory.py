@@ -6,16 +6,12 @@ from pathlib import Path
 
 import click
 
+from rpmap.cli.plot import figure_option, result_argument
+
 
 @click.command()
-@click.argument("result_file", metavar="RESULT.h5", type=click.Path(dir_okay=False))
-@click.option(
-    "-o",
-    "--output",
-    required=True,
-    type=click.Path(dir_okay=False),
-    help="Figure file (.png, .svg, .pdf).",
-)
+@result_argument
+@figure_option
 @click.option("--no-perturbed", is_flag=True, help="Leave out the perturbed solutions.")
 def trajectory(result_file: str, output: str, no_perturbed: bool) -> None:
     """Drive forces along the cycle, one panel per drive (thesis Figs. 5.5, 5.7, 5.8).
