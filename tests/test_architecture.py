@@ -186,3 +186,37 @@ def test_imports_in_function_bodies_are_declared_lazy_modules():
         and not (_under(name, "rpmap.kernels") and _under(target, "rpmap"))
     )
     assert hidden == []
+
+
+def test_no_cli_module_is_over_300_lines():
+    long = {
+        name: n
+        for name, path in MODULES.items()
+        if _under(name, "rpmap.cli") and (n := len(path.read_text().splitlines())) > 300
+    }
+    assert not long, f"the CLI stays thin (library logic belongs below it): {long}"
+
+
+def test_no_leg_kind_branch_outside_the_leg_modules_and_kernels():
+    """A new leg kind is one file: nobody else compares against a kind's name or kernel code."""
+    from rpmap.robot.legs import LEG_KINDS
+
+    names = set(LEG_KINDS)
+    allowed = ("rpmap.robot.legs", "rpmap.kinematics._kernels")
+    found = []
+    for name, path in MODULES.items():
+        if any(_under(name, a) for a in allowed):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.Compare):
+                continue
+            operands = [node.left, *node.comparators]
+            texts = {o.value for o in operands if isinstance(o, ast.Constant)}
+            kind_side = any(
+                (isinstance(o, ast.Name) and o.id in ("leg_kind", "kind_code", "kernel_code"))
+                or (isinstance(o, ast.Attribute) and o.attr in ("kind", "kernel_code"))
+                for o in operands
+            )
+            if texts & names or (kind_side and any(isinstance(t, int) for t in texts)):
+                found.append(f"{name}:{node.lineno}")
+    assert not found, f"leg-kind branches outside rpmap/robot/legs: {found}"
