@@ -202,13 +202,18 @@ def create_capacity_group(f: Any, n_poses: int, n_signs: int, attrs: dict[str, A
 
 
 def write_capacity_rows(
-    f: Any, start: int, chunk: dict[str, np.ndarray], packed: PackedMargin | None = None
+    f: Any,
+    start: int,
+    chunk: dict[str, np.ndarray],
+    packed: PackedMargin | None = None,
+    margin_only: bool = False,
 ) -> None:
     """Write the rows [start, start + len) of /capacity from ``chunk`` (see
     :func:`rpmap.capacity.capacity_for_chunk`: margin (p, S), best_sign (p,), best_margin (p,)),
     or with the margins as the compressed chunks ``packed`` instead (:func:`pack_margin` of the
     same rows; ``chunk`` then needs no ``margin``): copied as they are when the dataset stores
-    its chunks so, else unpacked and written."""
+    its chunks so, else unpacked and written. ``margin_only``: the margins alone (the caller
+    writes best_sign and best_margin)."""
     stop = int(start) + int(chunk["best_sign"].shape[0])
     margin = f["capacity/margin"]
     if packed is not None and packed.start == int(start) and _takes_packed(margin, packed):
@@ -220,6 +225,8 @@ def write_capacity_rows(
             if packed is None
             else unpack_margin(packed, margin.shape[1])[: stop - int(start)]
         )
+    if margin_only:
+        return
     f["capacity/best_sign"][start:stop] = np.asarray(chunk["best_sign"], dtype=np.int32)
     f["capacity/best_margin"][start:stop] = np.asarray(chunk["best_margin"], dtype=np.float32)
 
@@ -286,6 +293,7 @@ class CapacityWriter:
         self.chunk_size = int(chunk_size)
         self._grid_dims = tuple(grid_dims)
         self._f = file
+        self._datasets: dict[str, Any] | None = None
 
     @property
     def pending_chunks(self) -> list[int]:
@@ -294,25 +302,50 @@ class CapacityWriter:
         return [int(k) for k in np.flatnonzero(~done)]
 
     def write_chunks(self, chunks: Sequence[CapacityChunk]) -> None:
-        """Store the chunks' masks and capacity datasets, flush, then mark them done."""
+        """Store the chunks' masks and capacity datasets, flush, then mark them done.
+
+        Runs of consecutive chunks are written with one HDF5 write per dataset (the margins as
+        their compressed chunks, where the chunks carry them)."""
         f = self._f
-        for chunk in chunks:
-            start = chunk.index * self.chunk_size
-            stop = start + len(chunk.reachable)
-            f["work/reachable"][start:stop] = chunk.reachable
-            f["work/singular"][start:stop] = chunk.singular
-            f["work/conditioning"][start:stop] = chunk.conditioning
-            write_capacity_rows(f, start, chunk.capacity, chunk.packed_margin)
+        if self._datasets is None:  # open handles, made on the first write
+            names = ("work/reachable", "work/singular", "work/conditioning", "work/chunk_done",
+                     "capacity/best_sign", "capacity/best_margin")  # fmt: skip
+            self._datasets = {name: f[name] for name in names}
+        ds = self._datasets
+        runs: list[list[CapacityChunk]] = []
+        for chunk in sorted(chunks, key=lambda c: c.index):
+            if runs and runs[-1][-1].index == chunk.index - 1:
+                runs[-1].append(chunk)
+            else:
+                runs.append([chunk])
+        for run in runs:
+            start = run[0].index * self.chunk_size
+            stop = start + sum(len(c.reachable) for c in run)
+
+            def joined(values: list[np.ndarray]) -> np.ndarray:
+                return values[0] if len(values) == 1 else np.concatenate(values, axis=0)
+
+            ds["work/reachable"][start:stop] = joined([c.reachable for c in run])
+            ds["work/singular"][start:stop] = joined([c.singular for c in run])
+            ds["work/conditioning"][start:stop] = joined([c.conditioning for c in run])
+            for key in ("best_sign", "best_margin"):
+                ds[f"capacity/{key}"][start:stop] = joined([c.capacity[key] for c in run])
+            for chunk in run:
+                write_capacity_rows(
+                    f, chunk.index * self.chunk_size, chunk.capacity, chunk.packed_margin,
+                    margin_only=True,
+                )
         f.flush()
         check_written(f)  # a chunk is marked done only when its data is on disk
-        for chunk in chunks:
-            f["work/chunk_done"][chunk.index] = True
+        for run in runs:
+            ds["work/chunk_done"][run[0].index : run[-1].index + 1] = True
         f.flush()
         check_written(f)
 
     def finalize(self) -> Path:
         """Write the pose masks, mark the file complete, close it and move it into place."""
         f = self._f
+        self._datasets = None
         for name in ("reachable", "singular", "conditioning"):
             d = create_dataset(
                 f, f"poses/{name}", data=f[f"work/{name}"][()].reshape(self.shape)
@@ -334,6 +367,7 @@ class CapacityWriter:
 
     def close(self) -> None:
         """Close without finishing (the .partial file stays; --resume continues it)."""
+        self._datasets = None
         close_file(self._f, check=False)
 
 

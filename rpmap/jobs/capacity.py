@@ -47,10 +47,11 @@ from rpmap.robot import Robot
 from rpmap.signs import sign_matrix, sign_string
 
 
-#: (pose, facet, sign vector) entries of a capacity task: ~0.1 s of work (the octapod: 56 facets
-#: x 256 sign vectors, about 70 µs per pose on this machine's cores, so one chunk of 1024 poses).
-#: Small tasks keep both workers busy to the end and the parent's writes spread over the run.
-TASK_ENTRIES = 1 << 24
+#: (pose, facet, sign vector) entries of a capacity task: ~0.25 s of work (the octapod: 56 facets
+#: x 256 sign vectors, about 120 µs per pose on this machine's cores: two chunks of 1024 poses).
+#: Small tasks keep both workers busy to the end; not smaller, or the parent's writing (a few ms
+#: per task) takes a share of the cores the workers need.
+TASK_ENTRIES = 1 << 25
 
 
 def capacity_task_poses(n: int, m: int) -> int:
