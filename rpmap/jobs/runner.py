@@ -39,6 +39,7 @@ do not depend on it.
 
 from __future__ import annotations
 
+import gc
 import itertools
 import multiprocessing
 import os
@@ -227,12 +228,17 @@ def _run_forked(
         yield from (_Ready([task(group)]) for group in groups)
         return
     _FORKED_TASK = task
+    # the objects so far out of the collector's sight: a worker's garbage collections would
+    # otherwise walk them all (numba's and scipy's registries) and write to every page holding
+    # one, copying what the fork shares
+    gc.freeze()
     try:
         pool = context.Pool(
             n_jobs, initializer=signal.signal, initargs=(signal.SIGINT, signal.SIG_IGN)
         )
     finally:
         _FORKED_TASK = None  # the forked workers keep their copy
+        gc.unfreeze()
     try:
         todo = iter(groups)
         first = itertools.islice(todo, 2 * n_jobs)
