@@ -384,6 +384,7 @@ class MapWriter:
         """
         from rpmap.areas_kernels import count_sizes, map_labels
 
+        release_freed_memory()  # what the map's tasks freed, before the slabs need memory
         if self.pending_chunks:
             raise ResultFileError(
                 f"{self.out_path}: {len(self.pending_chunks)} chunks are not computed yet"

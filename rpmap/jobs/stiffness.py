@@ -23,10 +23,10 @@ from rpmap.robot import Robot
 from rpmap.stiffness.study import ControlStudy, PoseSet, run_control_study
 from rpmap.stiffness.tasks import StiffnessTaskResult
 
-#: Poses per chunk of a study whose task solves an LP per pose (the max- tasks: about 2 ms per
-#: octapod pose, so ~0.1 s per chunk; ``--sweep D`` makes it D LPs per pose) and of one that
+#: Poses per chunk of a study whose task solves an LP per pose (the max- tasks: about 1.5 ms per
+#: octapod pose, so ~0.2 s per chunk; ``--sweep D`` makes it D LPs per pose) and of one that
 #: solves equations (tens of µs per pose).
-LP_CHUNK_POSES = 64
+LP_CHUNK_POSES = 128
 EQUATION_CHUNK_POSES = 4096
 #: Fewer chunks than this per worker run in this process: starting the workers (about 1 s)
 #: would cost more than they save.
