@@ -151,3 +151,9 @@ def test_stiffness_study_in_chunks_is_the_study_of_all_poses():
     whole = run_control_study(robot, "isotropic", circle, circle_load=10.0)
     in_chunks = study_stiffness(robot, "isotropic", circle, n_jobs=1, chunk_size=7, circle_load=10.0)
     assert _same(in_chunks, whole)
+
+
+def test_all_cores_when_n_jobs_is_minus_one():
+    results = _run(4, -1)
+    assert sorted(results) == list(range(4))
+    assert {threads for threads, _ in results.values()} == {1}

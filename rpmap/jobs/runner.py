@@ -9,9 +9,10 @@ A job is a grid cut into chunks of consecutive poses (C order) and two things:
 
 Chunks run through ``joblib.Parallel(return_as="generator")`` (or the forked pool below), which
 yields them **in submission order**, so the parent writes them in order and the file is the same
-for any ``n_jobs`` and any backend. Every result is flushed to the work file as it arrives; an interrupted run is continued
-from the writer's pending chunks (``--resume``). At most ``2 * n_jobs`` tasks are in flight
-(joblib's ``pre_dispatch``), so memory is bounded by the tasks, not by the grid.
+for any ``n_jobs`` and any backend. Every result is flushed to the work file as it arrives; an
+interrupted run is continued from the writer's pending chunks (``--resume``). At most
+``2 * n_jobs`` tasks are in flight (joblib's ``pre_dispatch``), so memory is bounded by the
+tasks, not by the grid.
 
 A task call covers several consecutive chunks, about ``TASK_POSES`` poses, so the per-task costs
 (pickling the robot and engine, joblib dispatch) stay small next to the work.
@@ -352,7 +353,7 @@ def run_chunks(
                 if pending:
                     workers = _worker_count(n_jobs, backend, client)
                     groups = task_groups(pending, chunk_size, workers, task_poses)
-                    local, jobs = backend, n_jobs
+                    local, jobs = backend, (workers if backend == "loky" else n_jobs)
                     if backend == "loky" and len(groups) == 1:
                         jobs = 1  # one task: in this process, no workers to start
                     elif backend == "loky" and (threads or _fork_context() is not None):
