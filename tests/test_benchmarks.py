@@ -16,7 +16,8 @@ BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
     "args",
     [
         ["bench_areas.py", "--quick", "--section", "kinematics"],
-        ["bench_parallel.py", "--quick", "--repeat", "1", "--section", "capacity"],
+        ["bench_parallel.py", "--quick", "--repeat", "1", "--section", "capacity",
+         "--section", "areas"],
         ["bench_kinematics.py", "--poses", "200"],
         ["bench_trajectory.py", "--repeat", "1"],
         ["bench_control.py", "--repeat", "1", "--points", "20", "--solver-points", "5"],
