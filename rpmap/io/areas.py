@@ -102,7 +102,7 @@ from rpmap.io.base import (
     write_grid,
 )
 from rpmap.io.capacity import LONG_NAMES as CAPACITY_LONG_NAMES
-from rpmap.io.capacity import create_capacity_group, write_capacity_rows
+from rpmap.io.capacity import PackedMargin, create_capacity_group, write_capacity_rows
 from rpmap.outputfile import atomic_output
 from rpmap.signs import INDEX_RULE, sign_matrix, sign_string
 
@@ -262,6 +262,7 @@ class ChunkResult:
     good: np.ndarray
     undecided: np.ndarray
     capacity: dict[str, np.ndarray] | None = None  # rpmap.capacity.capacity_for_chunk output
+    packed_margin: PackedMargin | None = None  # capacity's margins compressed (pack_margin)
 
 
 class MapWriter:
@@ -339,7 +340,9 @@ class MapWriter:
             ds["result/undecided"][start:stop] = joined("undecided")
             for chunk in run:  # all chunks of a map have capacity rows, or none has
                 if chunk.capacity is not None:
-                    write_capacity_rows(f, chunk.index * h.chunk_size, chunk.capacity)
+                    write_capacity_rows(
+                        f, chunk.index * h.chunk_size, chunk.capacity, chunk.packed_margin
+                    )
         f.flush()
         check_written(f)  # a chunk is marked done only when its data is on disk
         for run in runs:

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import tempfile
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Protocol
 
@@ -34,7 +35,9 @@ from rpmap.io.areas import (
     read_map,
     resume_map,
 )
-from rpmap.jobs.runner import DEFAULT_N_JOBS, run_chunks
+from rpmap.io.capacity import pack_margin
+from rpmap.jobs.cost import capacity_task_poses
+from rpmap.jobs.runner import DEFAULT_N_JOBS, TASK_POSES, run_chunks
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import Robot
 from rpmap.signs import admissible_mask, sign_matrix
@@ -289,13 +292,28 @@ class AreaChunks:
     compiled: bool
 
     def __call__(self, chunk_indices: Sequence[int]) -> list[ChunkResult]:
-        return evaluate_chunks(
+        results = evaluate_chunks(
             self.robot, self.axes, self.chunk_size, chunk_indices, self.engine, self.bounds,
             self.singular_threshold, self.evaluate, self.capacity, self.compiled,
         )
+        if self.capacity is None:
+            return results
+        n_poses = math.prod(grid_shape(self.axes))
+        packed_results = []
+        for r in results:  # the margins compressed here, in the worker (rpmap.io.capacity)
+            assert r.capacity is not None  # every chunk of a capacity map has margins
+            packed = pack_margin(r.capacity["margin"], r.index * self.chunk_size, n_poses)
+            if packed is not None:
+                rest = {key: v for key, v in r.capacity.items() if key != "margin"}
+                r = replace(r, capacity=rest, packed_margin=packed)
+            packed_results.append(r)
+        return packed_results
 
     def warm_up(self) -> None:
-        """Compile (or load from numba's cache) the kernels once, before threads need them."""
+        """Compile (or load from numba's cache) the kernels once, before threads need them or
+        workers are forked (nothing for the numpy code or a kinematics override)."""
+        if not self.compiled or self.evaluate is not None:
+            return
         from rpmap.kinematics.compiled import CompiledRobot, compiled_kinematics
 
         n, m = int(self.robot.n), int(self.robot.m)
@@ -461,6 +479,7 @@ def map_areas(
         backend=backend,
         scheduler=scheduler,
         threads=threads,
+        task_poses=TASK_POSES if capacity is None else capacity_task_poses(robot.n, robot.m),
         warm_up=task.warm_up,
         progress=f"{header.robot_name} ({header.engine})" if progress else None,
         finish=finish,

@@ -41,24 +41,11 @@ from rpmap.io.capacity import (
     resume_capacity_work,
 )
 from rpmap.jobs.areas import DEFAULT_SINGULAR_THRESHOLD
-from rpmap.jobs.runner import DEFAULT_N_JOBS, TASK_POSES, run_chunks
+from rpmap.jobs.cost import capacity_task_poses
+from rpmap.jobs.runner import DEFAULT_N_JOBS, run_chunks
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import Robot
 from rpmap.signs import sign_matrix, sign_string
-
-
-#: (pose, facet, sign vector) entries of a capacity task: ~0.25 s of work (the octapod: 56 facets
-#: x 256 sign vectors, about 120 µs per pose on this machine's cores: two chunks of 1024 poses).
-#: Small tasks keep both workers busy to the end; not smaller, or the parent's writing (a few ms
-#: per task) takes a share of the cores the workers need.
-TASK_ENTRIES = 1 << 25
-
-
-def capacity_task_poses(n: int, m: int) -> int:
-    """Poses per capacity task for n drives and m coordinates: :data:`TASK_ENTRIES` over the
-    facets C(n, m-1) times the sign vectors 2^n, at most the area maps' ``TASK_POSES``."""
-    entries = math.comb(n, max(0, m - 1)) * 2**n
-    return max(1, min(TASK_POSES, TASK_ENTRIES // max(1, entries)))
 
 
 @dataclass(frozen=True, eq=False)  # hashed by identity: joblib's dask backend hashes tasks

@@ -4,12 +4,14 @@ that refuse a run that cannot finish (disk space, days of solver time, too many 
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 from pathlib import Path
 
 from rpmap.errors import RpmapError
 from rpmap.feasibility import FeasibilityEngine
+from rpmap.jobs.runner import TASK_POSES
 
 #: A solver run (qp/lp) estimated longer than this is refused without --force.
 MAX_SOLVER_HOURS = 24.0
@@ -94,3 +96,18 @@ def check_resources(
             f"(a solve per pose and sign vector); use the nullspace engine, a coarser --grid, "
             f"or --force"
         )
+
+
+#: (pose, facet, sign vector) entries of a capacity task: ~0.25 s of work (the octapod: 56 facets
+#: x 256 sign vectors, about 120 µs per pose on this machine's cores: two chunks of 1024 poses).
+#: Small tasks keep both workers busy to the end; not smaller, or the parent's writing (a few ms
+#: per task) takes a share of the cores the workers need.
+TASK_ENTRIES = 1 << 25
+
+
+def capacity_task_poses(n: int, m: int) -> int:
+    """Poses per capacity task for n drives and m coordinates: :data:`TASK_ENTRIES` over the
+    facets C(n, m-1) times the sign vectors 2^n, at most the area maps'
+    :data:`rpmap.jobs.runner.TASK_POSES`."""
+    entries = math.comb(n, max(0, m - 1)) * 2**n
+    return max(1, min(TASK_POSES, TASK_ENTRIES // max(1, entries)))

@@ -359,7 +359,7 @@ def run_chunks(
                     elif backend == "loky" and (threads or _fork_context() is not None):
                         if threads:
                             local = "threading"
-                        if warm_up is not None:  # once, before the threads or forks need it
+                        if warm_up is not None and jobs != 1:  # once, before threads or forks
                             warm_up()
                     for ready in _run_tasks(task, groups, jobs, local):
                         chunks = [chunk for result in ready for chunk in result]
