@@ -346,16 +346,14 @@ def section_hdf5(quick: bool) -> str:
     # finalize alone, in a fresh process, 2 threads as `-j 2` uses; numba's start-up (import,
     # loading the cached kernels) timed apart
     finalize_script = (
-        "import sys, time, h5py, numpy as np\n"
-        "from rpmap.io.areas import _header_from_attrs, resume_map\n"
+        "import sys, time, numpy as np\n"
+        "from rpmap.io.areas import peek_work_file, resume_map\n"
         "start = time.perf_counter()\n"
         "from rpmap.areas import label_areas_fast\n"
         "label_areas_fast(np.ones((2, 2), bool), (False, False))\n"
         "print(time.perf_counter() - start)\n"
         "out = sys.argv[1]\n"
-        "with h5py.File(out + '.partial', 'r') as f:\n"
-        "    header = _header_from_attrs(f, out)\n"
-        "writer = resume_map(out, header)\n"
+        "writer = resume_map(out, peek_work_file(out))\n"
         "start = time.perf_counter()\n"
         "writer.finalize(n_threads=2)\n"
         "print(time.perf_counter() - start)\n"

@@ -8,6 +8,7 @@ tests/test_attacks_inputs.py).
 
 from __future__ import annotations
 
+import json
 import os
 import resource
 import shutil
@@ -25,8 +26,10 @@ from click.testing import CliRunner
 import rpmap.io.areas as io_areas
 from rpmap.cli import main
 from rpmap.errors import ResultFileError
-from rpmap.io.areas import partial_path, read_map
+from rpmap.io.areas import VOLATILE_ATTRS, partial_path, read_map
+from rpmap.io.workfile import work_progress
 from tests.test_attacks_inputs import assert_one_line_error, run, time_limit
+from tests.test_reliability import assert_same_files
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANAR_3RR = ROOT / "robots" / "planar_3rr.yaml"
@@ -184,40 +187,189 @@ def test_a_file_size_limit_is_one_line_and_leaves_the_previous_files(inputs, tmp
 
 
 def test_a_disk_filling_during_a_map_is_one_line_then_resume(tmp_path, monkeypatch):
-    """ENOSPC in the middle of ``areas`` (after the first chunks): one line naming the work file,
-    exit 2, no crash (HDF5 never sees the failed write); with space again, ``--resume`` gives
-    the map of an uninterrupted run."""
+    """ENOSPC in the middle of ``areas`` (after the first chunks, half-way through a record):
+    one line naming the work file, exit 2; with space again, ``--resume`` gives the map of an
+    uninterrupted run."""
     import errno
 
-    from rpmap.outputfile import GuardedFile
+    import rpmap.io.workfile as workfile
 
     robot_file = tmp_path / "R.yaml"
     shutil.copy(PLANAR_3RR, robot_file)
     args = ["areas", robot_file, *SMALL_GRID, "--chunk-size", "8", "-j", "1", "-q"]
     assert run([*args, "-o", tmp_path / "ref.h5"], [robot_file]).exit_code == 0
-    real_write = GuardedFile.write
-    # the disk fills 8000 bytes into the chunks (the header, written as OUT.partial.tmp, is
-    # not counted: its size changes with the file layout)
-    budget = {"bytes": 8_000}
+    real_write_all = workfile._write_all
+    # the disk fills 500 bytes into the chunk records (the header, written first, is not
+    # counted: its size changes with the file layout)
+    budget = {"calls": 0, "bytes": 500}
 
-    def filling_write(self, data):
-        if not str(self.path).endswith(".tmp"):
-            budget["bytes"] -= memoryview(data).nbytes
-        if budget["bytes"] < 0 and self.error is None:
-            self.error = OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        return real_write(self, data)
+    def filling(fd, data):
+        budget["calls"] += 1
+        view = memoryview(data).cast("B")
+        if budget["calls"] == 1:
+            return real_write_all(fd, view)
+        room = max(0, min(view.nbytes, budget["bytes"]))
+        budget["bytes"] -= room
+        real_write_all(fd, view[:room])
+        if room < view.nbytes:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
     out = tmp_path / "m.h5"
     with monkeypatch.context() as patch:
-        patch.setattr(GuardedFile, "write", filling_write)
+        patch.setattr(workfile, "_write_all", filling)
         result = run([*args, "-o", out], [robot_file])
     assert_one_line_error(result, f"{out}.partial: cannot be written: No space left on device")
     assert not out.exists() and partial_path(out).exists()
+    done = work_progress(partial_path(out))
+    assert 0 < done.sum() < done.size
     result = run([*args, "-o", out, "--resume"], [robot_file])
     assert result.exit_code == 0, result.output
-    got, expected = read_map(out), read_map(tmp_path / "ref.h5")
-    for what in ("good_bits", "undecided_bits", "reachable", "singular", "conditioning"):
-        assert np.array_equal(getattr(got, what), getattr(expected, what)), what
+    assert_same_files(out, tmp_path / "ref.h5", ignore_attrs=SAME_MAP_IGNORES)
+
+
+#: Attributes that differ between two runs of one command (times, the command line) and HDF5's
+#: own dimension-scale bookkeeping.
+SAME_MAP_IGNORES = set(VOLATILE_ATTRS) | {"created"}
+
+#: ``python -c`` program: ``rpmap ARGS -o OUT`` in this process for every (limit, OUT) given, each
+#: under a file-size limit (``ulimit -f``, RLIMIT_FSIZE; SIGXFSZ ignored, so a write fails with
+#: EFBIG) that is lifted again after it; one JSON line per run. The commands' up-front check of
+#: the limit is switched off: it stands for a disk that fills while the command runs, which no
+#: check can see coming.
+UNDER_FILE_SIZE_LIMITS = r"""
+import json, resource, signal, sys
+import joblib  # before any limit: its import probes shared memory (a file)
+import rpmap.outputfile
+rpmap.outputfile.check_size_limit = lambda path, n_bytes: None
+from click.testing import CliRunner
+from rpmap.cli import main
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+args, runs = json.loads(sys.argv[1]), json.loads(sys.argv[2])
+_, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+for limit, out in runs:
+    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, hard))
+    try:
+        result = CliRunner().invoke(main, [*args, "-o", out])
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (hard, hard))
+    crashed = result.exception is not None and not isinstance(result.exception, SystemExit)
+    print(json.dumps([limit, out, result.exit_code, result.output, crashed]), flush=True)
+"""
+
+#: The chunked commands on a small grid of 8 chunks: a map with every kind of per-pose result
+#: (``--capacity``) and a capacity file (one runner, two work-file writers).
+CHUNKED_COMMANDS = {
+    "areas": ["areas", "R.yaml", *SMALL_GRID, "--chunk-size", "8", "-j", "1", "-q"],
+    "areas --capacity": [
+        "areas", "R.yaml", *SMALL_GRID, "--chunk-size", "8", "-j", "1", "-q", "--capacity",
+    ],
+    "capacity": ["capacity", "R.yaml", *SMALL_GRID, "--chunk-size", "8", "-j", "1", "-q"],
+}  # fmt: skip
+
+
+def _work_file_sizes(command, tmp_path, monkeypatch) -> tuple[int, int]:
+    """Bytes of the command's work file with its header only, and with every chunk written."""
+    import rpmap.io.areas
+    import rpmap.io.capacity
+
+    writer = rpmap.io.capacity.CapacityWriter if command[0] == "capacity" else (
+        rpmap.io.areas.MapWriter
+    )
+    sizes = []
+    for method in ("write_chunks", "finalize"):
+        out = tmp_path / f"s{len(sizes):07d}.h5"  # as long as the runs' names: same header
+
+        def interrupted(self, *args, **kwargs):
+            raise KeyboardInterrupt
+
+        with monkeypatch.context() as patch:
+            patch.setattr(writer, method, interrupted)
+            assert run([*command, "-o", out]).exit_code == 130
+        sizes.append(partial_path(out).stat().st_size)
+        partial_path(out).unlink()
+    return sizes[0], sizes[1]
+
+
+@pytest.mark.parametrize("name", ["areas --capacity", "capacity"])
+def test_a_file_size_limit_anywhere_is_one_line_and_resume_gives_the_same_file(
+    name, tmp_path, monkeypatch
+):
+    """A file-size limit that the work file (header, each chunk record, mid-record) or the
+    final file reaches: one line and exit 2, never a traceback; then, with the limit lifted,
+    ``--resume`` finishes the work file into the file of an uninterrupted run (every dataset
+    and attribute but the times), or — when no work file was made — says in one line that
+    there is nothing to resume."""
+    shutil.copy(PLANAR_3RR, tmp_path / "R.yaml")
+    monkeypatch.chdir(tmp_path)
+    command = CHUNKED_COMMANDS[name]
+    assert run([*command, "-o", "ref.h5"]).exit_code == 0
+    header, work = _work_file_sizes(command, tmp_path, monkeypatch)
+    final = (tmp_path / "ref.h5").stat().st_size
+    assert header < work < final
+    limits = sorted(
+        {header // 2, header - 1, header, work - 1, work, (work + final) // 2}
+        | {header + (work - header) * i // 5 + i for i in range(1, 5)}  # in the chunk records
+        | {work - (work - header) // 50}  # in the last write
+    )
+    runs = [(limit, f"m{limit:07d}.h5") for limit in limits]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    child = subprocess.run(
+        [sys.executable, "-c", UNDER_FILE_SIZE_LIMITS, json.dumps(command), json.dumps(runs)],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=SUBPROCESS_SECONDS * 2,
+    )  # fmt: skip
+    assert child.returncode == 0, child.stderr
+    results = [json.loads(line) for line in child.stdout.splitlines()]
+    assert [r[0] for r in results] == limits
+    for limit, out, code, output, crashed in results:
+        lines = output.splitlines()
+        assert not crashed and code == 2 and len(lines) == 1, (limit, code, output)
+        assert lines[0].startswith(f"rpmap: error: {out}."), (limit, lines)
+        assert "cannot be written: File too large" in lines[0], (limit, lines)
+        assert not Path(out).exists() and not Path(f"{out}.tmp").exists(), limit
+        kept = partial_path(out).exists()
+        resumed = run([*command, "-o", out, "--resume"])
+        if kept:
+            assert resumed.exit_code == 0, (limit, resumed.output)
+            assert_same_files(Path(out), Path("ref.h5"), ignore_attrs=SAME_MAP_IGNORES)
+        else:  # the header was never whole: nothing was kept
+            assert limit < header, limit
+            assert_one_line_error(resumed, "nothing to resume", "run without --resume")
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_a_work_file_cut_or_damaged_anywhere_resumes_to_the_same_map(tmp_path, monkeypatch):
+    """What a kill leaves at any moment — the work file cut after any byte — and bytes damaged
+    after the fact: ``--resume`` keeps the chunk records that are whole and match their
+    checksums, computes the others again and gives the map of an uninterrupted run; a cut or
+    damaged header is refused in one line (run without --resume)."""
+    shutil.copy(PLANAR_3RR, tmp_path / "R.yaml")
+    monkeypatch.chdir(tmp_path)
+    command = CHUNKED_COMMANDS["areas"]
+    assert run([*command, "-o", "ref.h5"]).exit_code == 0
+    header, work = _work_file_sizes(command, tmp_path, monkeypatch)
+    with monkeypatch.context() as patch:
+        patch.setattr(io_areas.MapWriter, "finalize", lambda self, **k: (_ for _ in ()).throw(
+            KeyboardInterrupt))
+        assert run([*command, "-o", "whole.h5"]).exit_code == 130
+    whole = partial_path(Path("whole.h5")).read_bytes()
+    assert len(whole) == work and work_progress(Path("whole.h5.partial")).all()
+    cuts = {header, header + 1, header + (work - header) // 3, (header + work) // 2, work - 1}
+    damages = {f"cut at {n}": whole[:n] for n in sorted(cuts)}
+    for n in (header + 5, (header + 2 * work) // 3):  # one byte flipped in a record
+        damages[f"byte {n} flipped"] = whole[:n] + bytes([whole[n] ^ 0x10]) + whole[n + 1 :]
+    damages["garbage after the records"] = whole + os.urandom(100)
+    for what, content in damages.items():
+        out = Path(f"m{len(content)}-{abs(hash(what)) % 1000}.h5")
+        partial_path(out).write_bytes(content)
+        result = run([*command, "-o", out, "--resume"])
+        assert result.exit_code == 0, (what, result.output)
+        assert_same_files(out, Path("ref.h5"), ignore_attrs=SAME_MAP_IGNORES)
+    for n in (0, 7, header // 2, header - 1):  # the header cut or damaged
+        for content in {whole[:n], whole[:n] + bytes([whole[n] ^ 1]) + whole[n + 1 :]}:
+            out = Path(f"h{n}-{len(content)}.h5")
+            partial_path(out).write_bytes(content)
+            result = run([*command, "-o", out, "--resume"])
+            assert_one_line_error(result, "damaged work file", "run without --resume")
 
 
 def test_export_is_atomic(inputs, tmp_path, monkeypatch):

@@ -20,6 +20,7 @@ from rpmap.cli import main
 from rpmap.errors import ResultFileError
 from rpmap.grid import build_axes, poses_of_chunk
 from rpmap.io.capacity import read_capacity
+from rpmap.io.workfile import work_progress
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import load_robot
 from rpmap.signs import sign_matrix
@@ -324,10 +325,9 @@ def test_sigkill_leaves_no_accepted_file_and_resume_equals_an_uninterrupted_run(
     try:
         while time.monotonic() < deadline and proc.poll() is None:
             if work.exists():
-                try:  # read the work file while it is written (no lock: we only peek)
-                    with h5py.File(work, "r", locking=False) as f:
-                        done = int(np.count_nonzero(f["work/chunk_done"][()]))
-                except (OSError, KeyError):
+                try:  # read the work file while it is written (we only peek)
+                    done = int(np.count_nonzero(work_progress(work)))
+                except ResultFileError:
                     pass
                 if done >= 3:
                     break
@@ -338,8 +338,7 @@ def test_sigkill_leaves_no_accepted_file_and_resume_equals_an_uninterrupted_run(
         proc.stderr.close()
     assert done >= 3, "the run finished or wrote no chunk before it could be killed"
     assert not out.exists() and work.exists()
-    with h5py.File(work, "r") as f:
-        chunk_done = f["work/chunk_done"][()]
+    chunk_done = work_progress(work)
     assert 3 <= chunk_done.sum() < chunk_done.size
     for path in (out, work):  # no reader accepts what the killed run left
         with pytest.raises(ResultFileError, match="not completed"):

@@ -23,6 +23,7 @@ from scipy.optimize import linprog
 from rpmap.cli import main
 from rpmap.errors import ResultFileError
 from rpmap.io.areas import partial_path, read_map
+from rpmap.io.workfile import work_progress
 from tests.conftest import resolve_references
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -373,10 +374,9 @@ def test_sigkill_leaves_no_accepted_file_and_resume_completes_it(tmp_path):
     try:
         while time.monotonic() < deadline and proc.poll() is None:
             if work.exists():
-                try:  # read the work file while it is written (no lock: we only peek)
-                    with h5py.File(work, "r", locking=False) as f:
-                        done = int(np.count_nonzero(f["result/chunk_done"][()]))
-                except (OSError, KeyError):
+                try:  # read the work file while it is written (we only peek)
+                    done = int(np.count_nonzero(work_progress(work)))
+                except ResultFileError:
                     pass
                 if done >= 3:
                     break
@@ -387,8 +387,7 @@ def test_sigkill_leaves_no_accepted_file_and_resume_completes_it(tmp_path):
         proc.stderr.close()
     assert done >= 3, "the run finished or wrote no chunk before it could be killed"
     assert not out.exists() and work.exists()
-    with h5py.File(work, "r") as f:
-        chunk_done = f["result/chunk_done"][()]
+    chunk_done = work_progress(work)
     assert 3 <= chunk_done.sum() < chunk_done.size
     # no reader accepts what the killed run left
     for path in (out, work):

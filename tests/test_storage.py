@@ -20,6 +20,7 @@ from rpmap.errors import ResultFileError
 from rpmap.feasibility import pack_result
 from rpmap.grid import make_axis
 from rpmap.io.areas import VOLATILE_ATTRS, partial_path, read_map
+from rpmap.io.workfile import work_progress
 from rpmap.jobs.areas import evaluate_chunk, map_areas
 from rpmap.signs import sign_index
 from tests.conftest import resolve_references
@@ -251,8 +252,7 @@ def test_incomplete_file_refused_and_resume_matches(reference, tmp_path):
         run(out, resume=True, axes=(AXES[0], make_axis("y", np.linspace(-0.1, 1.0, 24), False)))
     with pytest.raises(ResultFileError, match="different chunk_size"):
         run(out, resume=True, chunk_size=40)
-    with h5py.File(partial_path(out), "r") as f:
-        done = f["result/chunk_done"][()]
+    done = work_progress(partial_path(out))
     assert 0 < done.sum() < done.size
     run(out, resume=True, chunk_size=None)
     assert out.exists() and not partial_path(out).exists()

@@ -153,7 +153,7 @@ def areas(
     from rpmap.errors import PoseError
     from rpmap.feasibility import DriveBounds, make_engine
     from rpmap.grid import DEFAULT_CHUNK_SIZE, build_axes, count_chunks, grid_shape
-    from rpmap.io.areas import estimate_output_bytes, partial_path
+    from rpmap.io.areas import estimate_output_bytes, estimate_work_bytes, partial_path
     from rpmap.jobs import check_resources, estimate_seconds, map_areas
     from rpmap.robot import load_robot
 
@@ -176,7 +176,12 @@ def areas(
     check_outputs({"ROBOT_FILE": robot_file}, {"-o": out})
     shape = grid_shape(axes)
     n_bytes = estimate_output_bytes(shape, robot.n)
+    # the work file OUT.partial (uncompressed results) is there until the map file is written
+    work_bytes = estimate_work_bytes(
+        shape, robot.n, chunk_size or DEFAULT_CHUNK_SIZE, capacity is not None
+    )
     check_size_limit(out, n_bytes)
+    check_size_limit(partial_path(out), work_bytes)
     seconds = estimate_seconds(
         feasibility_engine,
         math.prod(shape),
@@ -186,7 +191,7 @@ def areas(
         compiled=not numpy_only,
     )
     seconds += compile_notice(_kernel_groups(feasibility_engine, robot, numpy_only), quiet)
-    check_resources(out, n_bytes, feasibility_engine, robot.n, seconds, force)
+    check_resources(out, n_bytes + work_bytes, feasibility_engine, robot.n, seconds, force)
     if not quiet:
         workers = (
             f"dask at {scheduler or 'a local cluster'}" if backend == "dask" else f"{jobs} jobs"

@@ -188,7 +188,9 @@ def capacity(
     interrupted run continues with --resume; plot: rpmap plot capacity).
     """
 
-    from rpmap.grid import build_axes
+    from rpmap.grid import DEFAULT_CHUNK_SIZE, build_axes
+    from rpmap.io.base import partial_path
+    from rpmap.io.capacity import estimate_work_bytes
     from rpmap.jobs.capacity import map_capacity
     from rpmap.robot import load_robot
 
@@ -212,6 +214,11 @@ def capacity(
     check_outputs({"ROBOT.yaml": robot_file}, {"-o": out})
     n_poses = math.prod(a.values.size for a in axes)
     check_size_limit(out, n_poses * (4 * 2**robot.n + 18))
+    # the work file OUT.partial (the same rows, uncompressed) until the file is written
+    check_size_limit(
+        partial_path(out),
+        estimate_work_bytes(n_poses, 2**robot.n, chunk_size or DEFAULT_CHUNK_SIZE),
+    )
     try:
         cf = map_capacity(
             robot,

@@ -9,6 +9,8 @@
 - :mod:`rpmap.io.trajectory`: work-cycle analyses (``rpmap trajectory``);
 - :mod:`rpmap.io.simulation`: closed-loop simulations (``rpmap simulate``);
 - :mod:`rpmap.io.results`: :func:`read_result`, one reader for any kind (by its ``format``).
+- :mod:`rpmap.io.workfile`: the work file ``OUT.partial`` of the chunked jobs (areas, capacity): a
+  header, then one checksummed record per chunk, never rewritten (``--resume`` after any failure).
 """
 
 from __future__ import annotations

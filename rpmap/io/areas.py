@@ -2,11 +2,12 @@
 
 Writing is in two stages so that no reader ever accepts an unfinished map:
 
-1. :func:`create_map` makes a *work file* ``OUT.partial`` (root attr ``complete=False``) holding the
-   per-pose results as flat (P,) datasets and the bit-packed results (P, ceil(S/8)); the
-   computation writes it chunk by chunk (:meth:`MapWriter.write_chunk`, flushed after every chunk,
-   ``/result/chunk_done`` marks the chunk) — an interrupted run leaves exactly this file behind, and
-   :func:`resume_map` continues it.
+1. :func:`create_map` makes a *work file* ``OUT.partial`` (:mod:`rpmap.io.workfile`, not HDF5): a
+   header (the map's definition, root attr ``complete=False``) written whole or not at all, then
+   one checksummed record per chunk, appended as the computation delivers them
+   (:meth:`MapWriter.write_chunks`) — nothing written is ever rewritten, so a failed write (a full
+   disk, ``ulimit -f``) or a kill at any moment leaves a file that :func:`resume_map` continues
+   (records torn or damaged are dropped and their chunks computed again).
 2. :meth:`MapWriter.finalize` labels the areas, computes the summary (streaming the work file in
    slabs of whole hyperplanes along the first grid axis, :data:`SLAB_POSES`, so memory does not
    grow with the grid), writes the final layout into ``OUT.tmp``, renames it to ``OUT`` (atomic
@@ -48,6 +49,7 @@ capacity/best_* (pose). The work file has the same dimensions (work/* along pose
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -78,15 +80,12 @@ from rpmap.io.base import (
     add_sign_dimensions,
     attach_dimensions,
     attr_text,
-    check_written,
     check_xarray_size,
-    close_file,
-    copy_group,
     create_dataset,
-    create_file,
     damaged,
     label_datasets,
     memory_path,
+    new_file,
     open_result,
     open_stored,
     partial_path,
@@ -102,6 +101,7 @@ from rpmap.io.base import (
 )
 from rpmap.io.capacity import LONG_NAMES as CAPACITY_LONG_NAMES
 from rpmap.io.capacity import create_capacity_group, write_capacity_rows
+from rpmap.io.workfile import Field, WorkFile, estimate_bytes
 from rpmap.outputfile import atomic_output
 from rpmap.signs import INDEX_RULE, sign_matrix, sign_string
 
@@ -263,50 +263,73 @@ class ChunkResult:
     capacity: dict[str, np.ndarray] | None = None  # rpmap.capacity.capacity_for_chunk output
 
 
-class MapWriter:
-    """An open work file ``OUT.partial``; use :func:`create_map` or :func:`resume_map`."""
+def work_fields(header: MapHeader) -> tuple[Field, ...]:
+    """The per-pose arrays of a map's chunk records (:mod:`rpmap.io.workfile`)."""
+    return _work_fields(header.n, header.capacity is not None)
 
-    def __init__(self, out_path: Path, header: MapHeader, file) -> None:
+
+def estimate_work_bytes(
+    shape: Sequence[int], n: int, chunk_size: int, capacity: bool = False
+) -> int:
+    """Size of a map's work file ``OUT.partial`` once every chunk is written (it exists beside
+    the final file while that is written): per pose 10 bytes and the uncompressed good and
+    undecided bits (2 ceil(2**n / 8)), with ``capacity`` the margins (4 * 2**n + 8)."""
+    return estimate_bytes(_work_fields(n, capacity), math.prod(shape), chunk_size)
+
+
+def _work_fields(n: int, capacity: bool) -> tuple[Field, ...]:
+    S = 2**n
+    B = -(-S // 8)
+    fields = [
+        Field("reachable", "|b1"),
+        Field("conditioning", "<f8"),
+        Field("singular", "|b1"),
+        Field("good", "|u1", (B,)),
+        Field("undecided", "|u1", (B,)),
+    ]
+    if capacity:
+        fields += [
+            Field("margin", "<f4", (S,)),
+            Field("best_sign", "<i4"),
+            Field("best_margin", "<f4"),
+        ]
+    return tuple(fields)
+
+
+class MapWriter:
+    """An open work file ``OUT.partial`` (:class:`rpmap.io.workfile.WorkFile`); use
+    :func:`create_map` or :func:`resume_map`."""
+
+    def __init__(self, out_path: Path, header: MapHeader, work: WorkFile, started: str) -> None:
         self.out_path = Path(out_path)
         self.header = header
-        self._f = file
-        self._datasets: dict[str, Any] | None = None  # open handles, made on the first write
+        self.started = started
+        self._work = work
 
     @property
     def pending_chunks(self) -> list[int]:
         """Indices of chunks not written yet, ascending."""
-        done = np.asarray(self._f["result/chunk_done"][()], dtype=bool)
-        return [int(k) for k in np.flatnonzero(~done)]
+        return self._work.pending_chunks
 
     def write_chunk(self, chunk: ChunkResult) -> None:
-        """Write one chunk's results and mark it done; the file is flushed afterwards."""
+        """Write one chunk's results (one record appended to the work file)."""
         self.write_chunks([chunk])
 
     def write_chunks(self, chunks: Sequence[ChunkResult]) -> None:
-        """Write several chunks' results, then mark them done; flushed before and after marking.
+        """Append the chunks' results to the work file, one checksummed record each; they
+        count as done once written whole (:meth:`rpmap.io.workfile.WorkFile.append`).
 
-        Runs of consecutive chunks are written with one HDF5 write per dataset (a task's chunks
-        arrive together), which is much cheaper than one write and two flushes per chunk. A chunk
-        is marked done only after its data has been flushed, so an interruption never leaves a
-        chunk marked done without its results.
+        Raises
+        ------
+        ResultFileError
+            A chunk's results have the wrong shape.
+        OutputFileError
+            The work file cannot be written (a full disk, a file-size limit): the chunks of
+            this call are not kept, those before are; ``--resume`` continues.
         """
         h = self.header
-        f = self._f
-        if self._datasets is None:
-            self._datasets = {
-                name: f[name]
-                for name in (
-                    "work/reachable",
-                    "work/conditioning",
-                    "work/singular",
-                    "result/good",
-                    "result/undecided",
-                    "result/chunk_done",
-                )
-            }
-        ds = self._datasets
-        ordered = sorted(chunks, key=lambda c: c.index)
-        for chunk in ordered:
+        records = []
+        for chunk in sorted(chunks, key=lambda c: c.index):
             start = chunk.index * h.chunk_size
             count = min(start + h.chunk_size, h.n_poses) - start
             if chunk.good.shape != (count, h.n_bytes) or chunk.undecided.shape != (
@@ -317,41 +340,26 @@ class MapWriter:
                     f"chunk {chunk.index}: result shape {chunk.good.shape}, "
                     f"expected {(count, h.n_bytes)}"
                 )
-        runs: list[list[ChunkResult]] = []
-        for chunk in ordered:
-            if runs and runs[-1][-1].index == chunk.index - 1:
-                runs[-1].append(chunk)
-            else:
-                runs.append([chunk])
-        for run in runs:
-            start = run[0].index * h.chunk_size
-            stop = min((run[-1].index + 1) * h.chunk_size, h.n_poses)
-
-            def joined(name: str, run: list[ChunkResult] = run) -> np.ndarray:
-                parts = [getattr(c, name) for c in run]
-                return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=0)
-
-            ds["work/reachable"][start:stop] = joined("reachable")
-            ds["work/conditioning"][start:stop] = joined("conditioning")
-            ds["work/singular"][start:stop] = joined("singular")
-            ds["result/good"][start:stop] = joined("good")
-            ds["result/undecided"][start:stop] = joined("undecided")
-            for chunk in run:  # all chunks of a map have capacity rows, or none has
-                if chunk.capacity is not None:
-                    write_capacity_rows(f, chunk.index * h.chunk_size, chunk.capacity)
-        f.flush()
-        check_written(f)  # a chunk is marked done only when its data is on disk
-        for run in runs:
-            ds["result/chunk_done"][run[0].index : run[-1].index + 1] = True
-        f.flush()
-        check_written(f)
+            arrays = {
+                "reachable": chunk.reachable,
+                "conditioning": chunk.conditioning,
+                "singular": chunk.singular,
+                "good": chunk.good,
+                "undecided": chunk.undecided,
+            }
+            if h.capacity is not None:
+                if chunk.capacity is None:
+                    raise ResultFileError(f"chunk {chunk.index}: no capacity margins")
+                arrays.update({k: chunk.capacity[k] for k in CAPACITY_ROWS})
+            records.append((chunk.index, arrays))
+        try:
+            self._work.append(records)
+        except ValueError as e:
+            raise ResultFileError(f"{self._work.path}: {e}") from e
 
     def close(self) -> None:
         """Close the work file (it stays incomplete; --resume can continue it)."""
-        self._datasets = None
-        if self._f is not None:
-            close_file(self._f, check=False)
-            self._f = None
+        self._work.close()
 
     def __enter__(self) -> MapWriter:
         return self
@@ -388,7 +396,7 @@ class MapWriter:
                 f"{self.out_path}: {len(self.pending_chunks)} chunks are not computed yet"
             )
         h = self.header
-        src = self._f
+        src = self._work
         shape = h.shape
         S, B, P = h.n_signs, h.n_bytes, h.n_poses
         wraps = tuple(a.wraps for a in h.axes)
@@ -400,16 +408,18 @@ class MapWriter:
 
         tmp = tmp_path(self.out_path)
         cache = 4 * bits_layout["chunks"][0] * B if bits_layout else 2**20
-        out = create_file(tmp, rdcc_nbytes=cache, rdcc_w0=1.0)
-        with out, _ordered_map(n_threads) as run_all:
+        # a failed write: OUT.tmp is removed, the work file stays, to finalize again (--resume)
+        with new_file(tmp, rdcc_nbytes=cache, rdcc_w0=1.0) as out, _ordered_map(
+            n_threads
+        ) as run_all:
             for key, value in _root_attrs(h).items():
                 out.attrs[key] = value
-            out.attrs["started"] = src.attrs["started"]
+            out.attrs["started"] = self.started
             out.attrs["complete"] = False
             write_grid(out, h.axes)
             _add_map_dimensions(out, h)
-            if "capacity" in src:
-                copy_group(src["capacity"], out, "capacity")
+            if h.capacity is not None:
+                create_capacity_group(out, P, S, h.capacity)
             grid_dims = tuple(a.name for a in h.axes)
             poses = out.create_group("poses")
             reachable_ds = create_dataset(poses, "reachable", shape=shape, dtype=bool)
@@ -429,7 +439,7 @@ class MapWriter:
                 "undecided", shape=(P, B), dtype=np.uint8, **bits_layout
             )
             _add_result_dimensions(res, h.n_chunks, good_ds, undecided_ds)
-            done = create_dataset(res, "chunk_done", data=np.asarray(src["result/chunk_done"][()]))
+            done = create_dataset(res, "chunk_done", data=src.done.copy())
             attach_dimensions(done, ("chunk",))
 
             # one pass over the work file: copy, count bits and tested poses, compare mirrors
@@ -441,22 +451,24 @@ class MapWriter:
             for r0, r1 in slabs:
                 a, b = r0 * plane, r1 * plane
                 slab_shape = (r1 - r0, *shape[1:])
-                reachable = np.asarray(src["work/reachable"][a:b], dtype=bool)
-                singular = np.asarray(src["work/singular"][a:b], dtype=bool)
+                reachable = np.asarray(src.read("reachable", a, b), dtype=bool)
+                singular = np.asarray(src.read("singular", a, b), dtype=bool)
                 n_tested += int(np.count_nonzero(reachable & ~singular))
                 n_reachable += int(np.count_nonzero(reachable))
                 n_singular += int(np.count_nonzero(singular))
                 reachable_ds[r0:r1] = reachable.reshape(slab_shape)
                 singular_ds[r0:r1] = singular.reshape(slab_shape)
                 conditioning_ds[r0:r1] = np.asarray(
-                    src["work/conditioning"][a:b], dtype=np.float64
+                    src.read("conditioning", a, b), dtype=np.float64
                 ).reshape(slab_shape)
                 del reachable, singular
-                undecided_slab = _read_bits(src["result/undecided"], a, b)
+                if h.capacity is not None:
+                    _copy_capacity_rows(src, out, a, b, S)
+                undecided_slab = _read_bits(src.field("undecided"), a, b)
                 undecided_count += _bit_counts(undecided_slab, S)
                 _write_bits(undecided_ds, a, undecided_slab, run_all)
                 del undecided_slab
-                good_slab = _read_bits(src["result/good"], a, b)
+                good_slab = _read_bits(src.field("good"), a, b)
                 good_count += _bit_counts(good_slab, S)
                 mirror_differs |= _mirror_differences(good_slab, S)
                 _write_bits(good_ds, a, good_slab, run_all)
@@ -525,7 +537,7 @@ class MapWriter:
                     stitchers = {k: AreaStitcher(wraps[0], shape[0]) for k in members}
                     for r0, r1 in slabs:  # first labelling: join across slab boundaries
                         column_of, columns = _sign_columns(
-                            _read_bits(src["result/good"], r0 * plane, r1 * plane), members
+                            _read_bits(src.field("good"), r0 * plane, r1 * plane), members
                         )
                         slab_shape = (r1 - r0, *shape[1:])
 
@@ -544,7 +556,7 @@ class MapWriter:
                         found[k] = final[k][1:]
                     for j, (r0, r1) in enumerate(slabs):  # again, with the final numbering
                         column_of, columns = _sign_columns(
-                            _read_bits(src["result/good"], r0 * plane, r1 * plane), members
+                            _read_bits(src.field("good"), r0 * plane, r1 * plane), members
                         )
                         slab_shape = (r1 - r0, *shape[1:])
 
@@ -615,11 +627,6 @@ class MapWriter:
             label_datasets(out, _POSE_COUNTS, LONG_NAMES)
             out.attrs["finished"] = utc_now()
             out.attrs["complete"] = True
-        try:
-            close_file(out)  # a failed write: the work file stays, to finalize again (--resume)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
         self.close()
         publish(tmp, self.out_path)
         partial_path(self.out_path).unlink(missing_ok=True)
@@ -694,6 +701,21 @@ def _sign_columns(packed: np.ndarray, signs: Sequence[int]) -> tuple[dict[int, i
     needed = sorted({int(k) // 8 for k in signs})
     columns = byte_columns(packed, np.asarray(needed, dtype=np.int64))
     return {byte: row for row, byte in enumerate(needed)}, columns
+
+
+#: Bytes of capacity margins copied from the work file at once by finalize.
+CAPACITY_COPY_BYTES = 2**25
+#: The /capacity rows of a chunk record (:func:`rpmap.io.capacity.write_capacity_rows`).
+CAPACITY_ROWS = ("margin", "best_sign", "best_margin")
+
+
+def _copy_capacity_rows(src: WorkFile, out: h5py.File, start: int, stop: int, S: int) -> None:
+    """The /capacity rows [start, stop) from the work file's records, in pieces of at most
+    :data:`CAPACITY_COPY_BYTES` of margins."""
+    step = max(1, CAPACITY_COPY_BYTES // (4 * max(1, S)))
+    for a in range(start, stop, step):
+        b = min(stop, a + step)
+        write_capacity_rows(out, a, {k: src.read(k, a, b) for k in CAPACITY_ROWS})
 
 
 def _read_bits(ds, start: int, stop: int) -> np.ndarray:
@@ -833,9 +855,10 @@ def _add_result_dimensions(res: h5py.Group, n_chunks: int, good, undecided) -> N
 def create_map(out_path: str | os.PathLike, header: MapHeader) -> MapWriter:
     """Start a new map: create (overwrite) the work file ``OUT.partial``.
 
-    The work file appears only with its whole header: it is written as ``OUT.partial.tmp``,
-    closed and renamed to ``OUT.partial`` (atomic), then reopened for the chunks — an interrupt at
-    any moment leaves either no work file or one that ``--resume`` accepts.
+    The work file (:class:`rpmap.io.workfile.WorkFile`) appears only with its whole header: it
+    is written as ``OUT.partial.tmp`` and renamed (atomic); the chunks are then appended to it as
+    checksummed records — a failed write or an interrupt at any moment leaves either no work file
+    (a previous one as it was) or one that ``--resume`` continues.
 
     Parameters
     ----------
@@ -843,52 +866,50 @@ def create_map(out_path: str | os.PathLike, header: MapHeader) -> MapWriter:
         The final map file ``OUT``; it is written only by :meth:`MapWriter.finalize`.
     """
     out_path = Path(out_path)
-    work = partial_path(out_path)
-    header_tmp = tmp_path(work)
-    try:
-        f = create_file(header_tmp)
-        try:
-            _write_work_header(f, header)
-        finally:
-            close_file(f)
-        publish(header_tmp, work)
-    except BaseException:
-        header_tmp.unlink(missing_ok=True)
-        raise
-    try:
-        f = create_file(work, "r+")
-    except OSError as e:
-        raise ResultFileError(f"{work}: cannot be reopened ({e})") from e
-    return MapWriter(out_path, header, f)
-
-
-def _write_work_header(f: h5py.File, header: MapHeader) -> None:
-    """The root attrs, grid and (empty) datasets of a new work file."""
-    for key, value in _root_attrs(header).items():
-        f.attrs[key] = value
-    f.attrs["started"] = utc_now()
-    f.attrs["finished"] = ""
-    f.attrs["complete"] = False
-    write_grid(f, header.axes)
-    _add_map_dimensions(f, header)
-    P, B = header.n_poses, header.n_bytes
-    work_group = f.create_group("work")
-    work_group.create_dataset("reachable", shape=(P,), dtype=bool, fillvalue=False)
-    work_group.create_dataset("conditioning", shape=(P,), dtype=np.float64, fillvalue=0.0)
-    work_group.create_dataset("singular", shape=(P,), dtype=bool, fillvalue=False)
-    for d in work_group.values():
-        attach_dimensions(d, ("pose",))
-    res = f.create_group("result")
-    row_chunk = (max(1, min(header.chunk_size, P)), B)
-    good = res.create_dataset("good", shape=(P, B), dtype=np.uint8, chunks=row_chunk, fillvalue=0)
-    undecided = res.create_dataset(
-        "undecided", shape=(P, B), dtype=np.uint8, chunks=row_chunk, fillvalue=0
+    started = utc_now()
+    image = _work_header_image(header, started)
+    work = WorkFile.create(
+        partial_path(out_path), image, work_fields(header), header.n_poses, header.chunk_size
     )
-    _add_result_dimensions(res, header.n_chunks, good, undecided)
-    done = res.create_dataset("chunk_done", data=np.zeros(header.n_chunks, dtype=bool))
-    attach_dimensions(done, ("chunk",))
-    if header.capacity is not None:
-        create_capacity_group(f, P, header.n_signs, header.capacity)
+    return MapWriter(out_path, header, work, started)
+
+
+def _work_header_image(header: MapHeader, started: str) -> bytes:
+    """The header of a work file: an HDF5 image (built in memory) of the map's root attrs and
+    grid, ``complete`` False."""
+    image = io.BytesIO()
+    with h5py.File(image, "w") as f:
+        for key, value in _root_attrs(header).items():
+            f.attrs[key] = value
+        f.attrs["started"] = started
+        f.attrs["finished"] = ""
+        f.attrs["complete"] = False
+        write_grid(f, header.axes)
+    return image.getvalue()
+
+
+def _read_work_header(work: Path) -> tuple[MapHeader, str]:
+    """The definition and the start time stored in the work file ``work``.
+
+    Raises
+    ------
+    ResultFileError
+        The work file is damaged, foreign, or of another kind or format version (one line).
+    """
+    image = WorkFile.read_header(work)
+    try:
+        with h5py.File(io.BytesIO(image), "r") as f:
+            if attr_text(f.attrs.get("format", "")) != FORMAT or int(
+                f.attrs.get("format_version", -1)
+            ) != (FORMAT_VERSION):
+                raise ResultFileError(f"{work}: not an rpmap-areas work file")
+            return _header_from_attrs(f, str(work)), attr_text(f.attrs["started"])
+    except ResultFileError:
+        raise
+    except READ_ERRORS as e:
+        raise ResultFileError(
+            f"{work}: damaged work file ({' '.join(str(e).split())}); run without --resume"
+        ) from e
 
 
 def _header_from_attrs(f, where: str) -> MapHeader:
@@ -967,52 +988,39 @@ def peek_work_file(out_path: str | os.PathLike) -> MapHeader | None:
     if not work.exists():
         return None
     try:
-        with h5py.File(work, "r") as f:
-            return _header_from_attrs(f, str(work))
-    except (OSError, ResultFileError):
+        return _read_work_header(work)[0]
+    except ResultFileError:
         return None
 
 
 def resume_map(out_path: str | os.PathLike, header: MapHeader) -> MapWriter:
     """Reopen the work file ``OUT.partial`` of an interrupted run with the same definition.
 
+    Its valid chunk records count as done; a record torn by a failed write or a kill is dropped
+    (:meth:`rpmap.io.workfile.WorkFile.resume`), and its chunk is computed again.
+
     Raises
     ------
     ResultFileError
         If there is no work file, it is damaged or foreign, or it was made for another robot
-        description, grid, engine, solver, tolerances, bounds, threshold or chunk size.
+        description, grid, engine, solver, tolerances, bounds, threshold or chunk size (one
+        line: run without --resume).
     """
     out_path = Path(out_path)
     work = partial_path(out_path)
     if not work.exists():
         hint = f" ({out_path} exists and is complete)" if out_path.exists() else ""
         raise ResultFileError(f"{work}: nothing to resume{hint}; run without --resume")
-    try:
-        f = create_file(work, "r+")
-    except OSError as e:
+    stored, started = _read_work_header(work)
+    diffs = _header_differences(stored, header)
+    if diffs:
         raise ResultFileError(
-            f"{work}: damaged work file ({e}); delete it and run without --resume"
-        ) from e
-    try:
-        if attr_text(f.attrs.get("format", "")) != FORMAT or int(
-            f.attrs.get("format_version", -1)
-        ) != (FORMAT_VERSION):
-            raise ResultFileError(f"{work}: not an rpmap-areas work file")
-        stored = _header_from_attrs(f, str(work))
-        diffs = _header_differences(stored, header)
-        if diffs:
-            raise ResultFileError(
-                f"{work}: was started with a different {', '.join(diffs)}; "
-                "run without --resume to start again"
-            )
-        for key in ("work/reachable", "result/good", "result/undecided", "result/chunk_done"):
-            if key not in f:
-                raise ResultFileError(f"{work}: damaged work file (no {key})")
-    except Exception:
-        close_file(f, check=False)
-        raise
+            f"{work}: was started with a different {', '.join(diffs)}; "
+            "run without --resume to start again"
+        )
+    opened = WorkFile.resume(work, work_fields(header), header.n_poses, header.chunk_size)
     # the caller's header (not the one read back): its grid values are the exact ones
-    return MapWriter(out_path, header, f)
+    return MapWriter(out_path, header, opened, started)
 
 
 @dataclass
@@ -1382,6 +1390,7 @@ __all__ = [
     "MapWriter",
     "create_map",
     "estimate_output_bytes",
+    "estimate_work_bytes",
     "export_netcdf",
     "map_axes",
     "partial_path",

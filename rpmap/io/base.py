@@ -560,6 +560,27 @@ def check_written(f: h5py.File) -> None:
         guard.check()
 
 
+@contextmanager
+def new_file(path: Path, **kwargs: Any) -> Iterator[h5py.File]:
+    """``with new_file(OUT.tmp) as f:`` — a new HDF5 file (:func:`create_file`), closed and
+    checked (:func:`check_written`) when the block ends. On any error the file is closed and
+    removed; an HDF5 error that follows a failed write of the file (HDF5 reading back what the
+    guard dropped: "address past end of allocation", "filter returned failure") is raised as that
+    write's one-line :class:`rpmap.errors.OutputFileError` instead.
+    """
+    f = create_file(path, **kwargs)
+    try:
+        with f:
+            yield f
+        close_file(f)
+    except BaseException as e:
+        close_file(f, check=False)
+        path.unlink(missing_ok=True)
+        if isinstance(e, Exception) and not isinstance(e, RpmapError):
+            check_written(f)
+        raise
+
+
 #: Target bytes of one chunk of a checksummed dataset (:func:`create_dataset`).
 CHUNK_BYTES = 1 << 20
 
@@ -775,6 +796,7 @@ __all__ = [
     "label_datasets",
     "label_units",
     "memory_path",
+    "new_file",
     "open_stored",
     "open_result",
     "partial_path",

@@ -25,14 +25,16 @@ Layout (P poses of the grid, C order; S = 2**n sign vectors; index rule of :mod:
 Every dataset has a ``unit`` ("1" for masks, sign tables and indices), and the netCDF model of
 :mod:`rpmap.io.base`: root coordinate variables ``/<axis>``, ``/sign``, ``/drive`` and the root
 dimension ``/pose``; poses/* (*grid), signs/matrix (sign, drive), signs/strings (sign),
-capacity/margin (pose, sign), capacity/best_* (pose). A file is written as ``OUT.partial`` and
-renamed when complete. The work file also holds /work (pose masks and chunk_done flags, along
-``pose``) and the run's definition (attr ``work_definition``), so an interrupted run continues
-with ``--resume`` (:func:`resume_capacity_work`); both are removed when it completes.
+capacity/margin (pose, sign), capacity/best_* (pose). While it runs, the results are in the work
+file ``OUT.partial`` (:mod:`rpmap.io.workfile`: a header holding the run's definition, attr
+``work_definition``, then one checksummed record per chunk), so an interrupted or failed run
+continues with ``--resume`` (:func:`resume_capacity_work`); the file is then written as
+``OUT.tmp``, renamed to OUT, and the work file removed.
 """
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -55,14 +57,12 @@ from rpmap.io.base import (
     add_sign_dimensions,
     attach_dimensions,
     attr_text,
-    check_written,
     check_xarray_size,
-    close_file,
     create_dataset,
-    create_file,
     damaged,
     finish_result,
     memory_path,
+    new_file,
     open_result,
     open_stored,
     partial_path,
@@ -73,9 +73,12 @@ from rpmap.io.base import (
     set_attrs,
     start_result,
     string_dtype,
+    tmp_path,
+    utc_now,
     variable_attrs,
     write_grid,
 )
+from rpmap.io.workfile import Field, WorkFile, estimate_bytes
 from rpmap.signs import INDEX_RULE
 
 FORMAT = KINDS["capacity"].format
@@ -148,10 +151,31 @@ def write_capacity_rows(f: Any, start: int, chunk: dict[str, np.ndarray]) -> Non
     f["capacity/best_margin"][start:stop] = np.asarray(chunk["best_margin"], dtype=np.float32)
 
 
-#: Root attribute of a work file: the JSON definition of the run, compared on --resume.
+#: Root attribute of a work file's header: the JSON definition of the run, compared on --resume.
 DEFINITION_ATTR = "work_definition"
-#: The per-pose datasets of a work file's /work group (along the dimension ``pose``).
+#: The per-pose arrays of a capacity work file's chunk records besides the /capacity rows.
 WORK_DATASETS = ("reachable", "singular", "conditioning")
+#: The /capacity rows of a chunk record.
+CAPACITY_ROWS = ("margin", "best_sign", "best_margin")
+#: Bytes of margins copied from the work file at once when the file is finished.
+COPY_BYTES = 2**25
+
+
+def work_fields(n_signs: int) -> tuple[Field, ...]:
+    """The per-pose arrays of a capacity run's chunk records (:mod:`rpmap.io.workfile`)."""
+    return (
+        Field("reachable", "|b1"),
+        Field("singular", "|b1"),
+        Field("conditioning", "<f8"),
+        Field("margin", "<f4", (int(n_signs),)),
+        Field("best_sign", "<i4"),
+        Field("best_margin", "<f4"),
+    )
+
+
+def estimate_work_bytes(n_poses: int, n_signs: int, chunk_size: int) -> int:
+    """Size of a capacity run's work file ``OUT.partial`` once every chunk is written."""
+    return estimate_bytes(work_fields(n_signs), n_poses, chunk_size)
 
 
 @dataclass(frozen=True)
@@ -186,75 +210,140 @@ def _definition(
     return json.dumps(plain_definition, sort_keys=True, default=lambda o: np.asarray(o).tolist())
 
 
-class CapacityWriter:
-    """The work file ``OUT.partial`` of a capacity run, written chunk by chunk (each chunk is
-    flushed before it is marked done); ``finalize`` completes it and moves it into place. Use
-    :func:`create_capacity_work` or :func:`resume_capacity_work`."""
+@dataclass(frozen=True)
+class _Layout:
+    """What a capacity file holds besides its per-pose results (given again on --resume)."""
 
-    def __init__(
-        self,
-        path: Path,
-        file: h5py.File,
-        shape: tuple[int, ...],
-        chunk_size: int,
-        grid_dims: Sequence[str],
-    ) -> None:
+    root_attrs: dict[str, Any]
+    axes: tuple[MapAxis, ...]
+    sign_matrix: np.ndarray
+    sign_strings: tuple[str, ...]
+    margin_attrs: dict[str, Any]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(int(a.values.size) for a in self.axes)
+
+    @property
+    def n_poses(self) -> int:
+        return math.prod(self.shape)
+
+    @property
+    def chunk_size(self) -> int:
+        return int(self.root_attrs["chunk_size"])
+
+
+class CapacityWriter:
+    """The work file ``OUT.partial`` of a capacity run (:class:`rpmap.io.workfile.WorkFile`: a
+    header, then one checksummed record per chunk); ``finalize`` writes the capacity file from it
+    (as ``OUT.tmp``, renamed to OUT) and removes it. Use :func:`create_capacity_work` or
+    :func:`resume_capacity_work`."""
+
+    def __init__(self, path: Path, work: WorkFile, layout: _Layout, started: str) -> None:
         self.path = Path(path)
         self.partial = partial_path(self.path)
-        self.shape = shape
-        self.n_poses = math.prod(shape)
-        self.chunk_size = int(chunk_size)
-        self._grid_dims = tuple(grid_dims)
-        self._f = file
+        self._work = work
+        self._layout = layout
+        self.started = started
+        self.shape = layout.shape
+        self.n_poses = layout.n_poses
+        self.chunk_size = layout.chunk_size
 
     @property
     def pending_chunks(self) -> list[int]:
         """Indices of the chunks not written yet, ascending."""
-        done = np.asarray(self._f["work/chunk_done"][()], dtype=bool)
-        return [int(k) for k in np.flatnonzero(~done)]
+        return self._work.pending_chunks
 
     def write_chunks(self, chunks: Sequence[CapacityChunk]) -> None:
-        """Store the chunks' masks and capacity datasets, flush, then mark them done."""
-        f = self._f
+        """Append the chunks' masks and capacity rows to the work file, one record each.
+
+        Raises
+        ------
+        OutputFileError
+            The work file cannot be written (the chunks of this call are not kept).
+        """
+        records = []
         for chunk in chunks:
-            start = chunk.index * self.chunk_size
-            stop = start + len(chunk.reachable)
-            f["work/reachable"][start:stop] = chunk.reachable
-            f["work/singular"][start:stop] = chunk.singular
-            f["work/conditioning"][start:stop] = chunk.conditioning
-            write_capacity_rows(f, start, chunk.capacity)
-        f.flush()
-        check_written(f)  # a chunk is marked done only when its data is on disk
-        for chunk in chunks:
-            f["work/chunk_done"][chunk.index] = True
-        f.flush()
-        check_written(f)
+            arrays = {
+                "reachable": chunk.reachable,
+                "singular": chunk.singular,
+                "conditioning": chunk.conditioning,
+                **{k: chunk.capacity[k] for k in CAPACITY_ROWS},
+            }
+            records.append((chunk.index, arrays))
+        try:
+            self._work.append(records)
+        except ValueError as e:
+            raise ResultFileError(f"{self.partial}: {e}") from e
 
     def finalize(self) -> Path:
-        """Write the pose masks, mark the file complete, close it and move it into place."""
-        f = self._f
-        for name in ("reachable", "singular", "conditioning"):
-            d = create_dataset(
-                f, f"poses/{name}", data=f[f"work/{name}"][()].reshape(self.shape)
+        """Write the capacity file as ``OUT.tmp`` from the work file, rename it to OUT, then
+        remove the work file (a failure on the way leaves the work file to finish with
+        --resume).
+
+        Raises
+        ------
+        ResultFileError
+            If some chunk is not written yet.
+        OutputFileError
+            The file cannot be written.
+        """
+        if self.pending_chunks:
+            raise ResultFileError(
+                f"{self.path}: {len(self.pending_chunks)} chunks are not computed yet"
             )
-            attach_dimensions(d, self._grid_dims)
-        # detach the work datasets first, or /pose keeps references to deleted datasets
-        pose = f["pose"]
-        for name in WORK_DATASETS:
-            f[f"work/{name}"].dims[0].detach_scale(pose)
-        del f["work"]
-        del f.attrs[DEFINITION_ATTR]
-        finish_result(f, long_names=LONG_NAMES)
-        try:
-            close_file(f)
-        except BaseException:  # the work file was being rewritten in place: not resumable
-            self.partial.unlink(missing_ok=True)
-            raise
-        return publish(self.partial, self.path)
+        lay = self._layout
+        work = self._work
+        tmp = tmp_path(self.path)
+        with new_file(tmp) as f:
+            start_result(f, "capacity")
+            f.attrs["started"] = self.started
+            f.attrs["created"] = self.started
+            set_attrs(f, lay.root_attrs, _json_dict)
+            write_grid(f, lay.axes)
+            add_sign_dimensions(f, lay.sign_strings, lay.sign_matrix.shape[1])
+            add_pose_dimension(f, lay.n_poses)
+            d = create_dataset(f, "signs/matrix", data=lay.sign_matrix)
+            d.attrs["index_rule"] = INDEX_RULE
+            attach_dimensions(d, ("sign", "drive"))
+            d = f.create_dataset(
+                "signs/strings", data=np.array(list(lay.sign_strings), dtype=string_dtype())
+            )
+            attach_dimensions(d, ("sign",))
+            S = len(lay.sign_strings)
+            create_capacity_group(f, lay.n_poses, S, lay.margin_attrs)
+            step = max(1, COPY_BYTES // (4 * max(1, S)))
+            for a in range(0, lay.n_poses, step):
+                b = min(lay.n_poses, a + step)
+                write_capacity_rows(f, a, {k: work.read(k, a, b) for k in CAPACITY_ROWS})
+            grid_dims = tuple(a.name for a in lay.axes)
+            for name in WORK_DATASETS:
+                values = work.read(name, 0, lay.n_poses).reshape(lay.shape)
+                dtype = np.float64 if name == "conditioning" else bool
+                d = create_dataset(f, f"poses/{name}", data=values.astype(dtype))
+                attach_dimensions(d, grid_dims)
+            finish_result(f, long_names=LONG_NAMES)
+        work.close()
+        publish(tmp, self.path)
+        work.remove()
+        return self.path
 
     def close(self) -> None:
         """Close without finishing (the .partial file stays; --resume continues it)."""
-        close_file(self._f, check=False)
+        self._work.close()
+
+
+def _header_image(definition: str, root_attrs: dict[str, Any], started: str) -> bytes:
+    """The header of a capacity work file: an HDF5 image (in memory) of its root attrs and the
+    run's definition, ``complete`` False."""
+    image = io.BytesIO()
+    with h5py.File(image, "w") as f:
+        start_result(f, "capacity")
+        f.attrs["started"] = started
+        f.attrs["created"] = started
+        f.attrs[DEFINITION_ATTR] = definition
+        set_attrs(f, root_attrs, _json_dict)
+    return image.getvalue()
 
 
 def create_capacity_work(
@@ -267,40 +356,47 @@ def create_capacity_work(
 ) -> CapacityWriter:
     """Start a capacity file: create (overwrite) its work file ``path + ".partial"``.
 
-    ``root_attrs`` must hold ``chunk_size``. Besides the final layout's groups the work file has
-    /work/reachable, /work/singular, /work/conditioning (P,), /work/chunk_done (n_chunks,) bool
-    and the run's definition (attr ``work_definition``), all removed when it is finished; it is
-    ``complete`` False, so no reader accepts it.
+    ``root_attrs`` must hold ``chunk_size``. The work file (:mod:`rpmap.io.workfile`) appears
+    with its whole header (the run's definition) or not at all; the chunks are appended to it.
     """
     path = Path(path)
-    shape = tuple(int(a.values.size) for a in axes)
-    n_poses = math.prod(shape)
-    chunk_size = int(root_attrs["chunk_size"])
-    f = create_file(partial_path(path))
-    start_result(f, "capacity")
-    f.attrs["created"] = f.attrs["started"]
-    f.attrs[DEFINITION_ATTR] = _definition(root_attrs, axes, margin_attrs)
-    set_attrs(f, root_attrs, _json_dict)
-    write_grid(f, axes)
-    sign_matrix = np.asarray(sign_matrix, dtype=np.int8)
-    add_sign_dimensions(f, sign_strings, sign_matrix.shape[1])
-    add_pose_dimension(f, n_poses)
-    d = create_dataset(f, "signs/matrix", data=sign_matrix)
-    d.attrs["index_rule"] = INDEX_RULE
-    attach_dimensions(d, ("sign", "drive"))
-    d = f.create_dataset("signs/strings", data=np.array(list(sign_strings), dtype=string_dtype()))
-    attach_dimensions(d, ("sign",))
-    create_capacity_group(f, n_poses, len(sign_strings), margin_attrs)
-    for name, dtype, fill in (
-        ("reachable", bool, False),
-        ("singular", bool, False),
-        ("conditioning", np.float64, 0.0),
-    ):
-        d = f.create_dataset(f"work/{name}", shape=(n_poses,), dtype=dtype, fillvalue=fill)
-        attach_dimensions(d, ("pose",))
-    f.create_dataset("work/chunk_done", data=np.zeros(-(-n_poses // chunk_size), dtype=bool))
-    f.flush()
-    return CapacityWriter(path, f, shape, chunk_size, tuple(a.name for a in axes))
+    layout = _Layout(
+        dict(root_attrs), tuple(axes), np.asarray(sign_matrix, dtype=np.int8),
+        tuple(sign_strings), dict(margin_attrs),
+    )  # fmt: skip
+    started = utc_now()
+    image = _header_image(_definition(root_attrs, axes, margin_attrs), root_attrs, started)
+    work = WorkFile.create(
+        partial_path(path), image, work_fields(len(layout.sign_strings)), layout.n_poses,
+        layout.chunk_size,
+    )  # fmt: skip
+    return CapacityWriter(path, work, layout, started)
+
+
+def _read_header(work: Path) -> tuple[str, int, str]:
+    """(definition, chunk size, started) of the capacity work file ``work``.
+
+    Raises
+    ------
+    ResultFileError
+        Damaged, foreign or of another kind (one line: run without --resume).
+    """
+    image = WorkFile.read_header(work)
+    try:
+        with h5py.File(io.BytesIO(image), "r") as f:
+            if attr_text(f.attrs.get("format", "")) != FORMAT or DEFINITION_ATTR not in f.attrs:
+                raise ResultFileError(f"{work}: not an rpmap-capacity work file")
+            return (
+                attr_text(f.attrs[DEFINITION_ATTR]),
+                int(f.attrs["chunk_size"]),
+                attr_text(f.attrs["started"]),
+            )
+    except ResultFileError:
+        raise
+    except READ_ERRORS as e:
+        raise ResultFileError(
+            f"{work}: damaged work file ({' '.join(str(e).split())}); run without --resume"
+        ) from e
 
 
 def capacity_work_chunk_size(path: str | os.PathLike) -> int | None:
@@ -309,9 +405,8 @@ def capacity_work_chunk_size(path: str | os.PathLike) -> int | None:
     if not work.exists():
         return None
     try:
-        with h5py.File(work, "r") as f:
-            return int(f.attrs["chunk_size"])
-    except READ_ERRORS:
+        return _read_header(work)[1]
+    except ResultFileError:
         return None
 
 
@@ -319,46 +414,38 @@ def resume_capacity_work(
     path: str | os.PathLike,
     root_attrs: dict[str, Any],
     axes: Sequence[MapAxis],
+    sign_matrix: np.ndarray,
+    sign_strings: Sequence[str],
     margin_attrs: dict[str, Any],
 ) -> CapacityWriter:
-    """Reopen the work file of an interrupted capacity run with the same definition.
+    """Reopen the work file of an interrupted capacity run with the same definition (its valid
+    chunk records count as done; a torn one is dropped and its chunk computed again).
 
     Raises
     ------
     ResultFileError
         No work file, a damaged or foreign one, or one started with another robot description,
-        grid, load, weights, bounds, threshold or chunk size.
+        grid, load, weights, bounds, threshold or chunk size (one line: run without --resume).
     """
     path = Path(path)
     work = partial_path(path)
     if not work.exists():
         hint = f" ({path} exists and is complete)" if path.exists() else ""
         raise ResultFileError(f"{work}: nothing to resume{hint}; run without --resume")
-    try:
-        f = create_file(work, "r+")
-    except OSError as e:
+    definition, _, started = _read_header(work)
+    if definition != _definition(root_attrs, axes, margin_attrs):
         raise ResultFileError(
-            f"{work}: damaged work file ({e}); delete it and run without --resume"
-        ) from e
-    shape = tuple(int(a.values.size) for a in axes)
-    try:
-        if attr_text(f.attrs.get("format", "")) != FORMAT or "work/chunk_done" not in f:
-            raise ResultFileError(f"{work}: not an rpmap-capacity work file")
-        if attr_text(f.attrs.get(DEFINITION_ATTR, "")) != _definition(
-            root_attrs, axes, margin_attrs
-        ):
-            raise ResultFileError(
-                f"{work}: was started with a different robot, grid, load, weights, bounds, "
-                "threshold or chunk size; run without --resume to start again"
-            )
-        if f["work/reachable"].shape != (math.prod(shape),):
-            raise ResultFileError(f"{work}: damaged work file (work/reachable)")
-    except Exception:
-        close_file(f, check=False)
-        raise
-    return CapacityWriter(
-        path, f, shape, int(root_attrs["chunk_size"]), tuple(a.name for a in axes)
+            f"{work}: was started with a different robot, grid, load, weights, bounds, "
+            "threshold or chunk size; run without --resume to start again"
+        )
+    layout = _Layout(
+        dict(root_attrs), tuple(axes), np.asarray(sign_matrix, dtype=np.int8),
+        tuple(sign_strings), dict(margin_attrs),
+    )  # fmt: skip
+    opened = WorkFile.resume(
+        work, work_fields(len(layout.sign_strings)), layout.n_poses, layout.chunk_size
     )
+    return CapacityWriter(path, opened, layout, started)
 
 
 @dataclass(frozen=True)
@@ -529,6 +616,7 @@ __all__ = [
     "CapacityFile",
     "CapacityWriter",
     "create_capacity_group",
+    "estimate_work_bytes",
     "read_capacity",
     "write_capacity_rows",
 ]

@@ -190,10 +190,9 @@ def map_capacity(
     )
 
     def open_writer() -> CapacityWriter:
-        if resume:
-            return resume_capacity_work(out_path, root_attrs, axes, margin_attrs)
         strings = [sign_string(k, n) for k in range(2**n)]
-        return create_capacity_work(out_path, root_attrs, axes, signs, strings, margin_attrs)
+        start = resume_capacity_work if resume else create_capacity_work
+        return start(out_path, root_attrs, axes, signs, strings, margin_attrs)
 
     run_chunks(
         task,

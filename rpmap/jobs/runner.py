@@ -9,8 +9,9 @@ A job is a grid cut into chunks of consecutive poses (C order) and two things:
 
 Chunks run through ``joblib.Parallel(return_as="generator")``, which yields them **in submission
 order**, so the parent writes them in order and the file is the same for any ``n_jobs`` and any
-backend. Every result is flushed to the work file as it arrives; an interrupted run is continued
-from the writer's pending chunks (``--resume``). At most ``2 * n_jobs`` tasks are in flight
+backend. Every result is appended to the work file as it arrives (one checksummed record per
+chunk, :mod:`rpmap.io.workfile`); an interrupted or failed run is continued from the writer's
+pending chunks (``--resume``). At most ``2 * n_jobs`` tasks are in flight
 (joblib's ``pre_dispatch``), so memory is bounded by the tasks, not by the grid.
 
 A task call covers several consecutive chunks, about ``TASK_POSES`` poses, so the per-task costs
@@ -63,7 +64,7 @@ class ChunkWriter(Protocol[R_contra]):
         ...
 
     def write_chunks(self, chunks: Sequence[R_contra]) -> None:
-        """Store the results of several chunks (flushed before they count as done)."""
+        """Store the results of several chunks (whole on disk before they count as done)."""
         ...
 
     def close(self) -> None:

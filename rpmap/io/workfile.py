@@ -1,0 +1,516 @@
+"""The work file of a chunked job (``OUT.partial``): a header written once, then an append-only
+journal of chunk results, each record checksummed.
+
+A map (``rpmap areas``) or a capacity file (``rpmap capacity``) is computed chunk by chunk; what
+is done so far lives in its work file until :meth:`WorkFile.close` and the job's finalize step
+build the final HDF5 file from it. The work file is **not** HDF5: HDF5 rewrites its metadata in
+place, and a write that fails half-way (a full disk, ``ulimit -f``) or a kill during a flush can
+leave a file HDF5 no longer opens, or opens with a chunk marked done but not written. Here nothing
+that was written is ever written again:
+
+1. :meth:`WorkFile.create` writes the header — the job's definition, an HDF5 image that
+   :mod:`rpmap.io.areas` / :mod:`rpmap.io.capacity` build in memory, and the layout of a chunk
+   record (:class:`Field`) — to ``OUT.partial.tmp``, fsyncs it and renames it to ``OUT.partial``
+   (atomic): the work file appears complete with its header, or not at all.
+2. Every chunk result is appended as one record: a fixed head (magic, chunk index, rows, a CRC32
+   of every field and of the head) and the fields' raw bytes (little-endian, C order). A chunk is
+   done when its whole record is in the file.
+3. :meth:`WorkFile.resume` reads the header (one line and exit 2 if it is damaged: run without
+   --resume), then the records in order, each checked against its CRC32s; the file is cut after
+   the last whole, valid record, so a record torn by a failed write or a kill is dropped and its
+   chunk computed again. Nothing after a bad record is trusted.
+
+So after a write failure or a kill at any moment, ``--resume`` either continues (every record it
+keeps is exactly what was computed) or says in one line why it cannot. Records are not fsynced
+(that would cost a disk flush per chunk): after a power loss the last records may be lost (and
+computed again), never taken wrong — their checksums fail.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import struct
+import zlib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rpmap.errors import ResultFileError
+from rpmap.outputfile import write_error
+
+#: First bytes of every work file (the version is the last character).
+MAGIC = b"RPMAPWK1"
+#: After MAGIC: definition length, header image length, CRC32 of both (little-endian).
+_FILE_HEAD = struct.Struct("<QQI")
+#: A chunk record's head: magic, chunk index, rows; then one CRC32 per field and one of the head.
+_RECORD_MAGIC = b"CHNK"
+_RECORD_HEAD = struct.Struct("<4sQQ")
+#: Largest header a work file may declare (a larger one is a damaged or foreign file).
+MAX_HEADER_BYTES = 1 << 28
+#: Bytes read at once when a record's fields are checked on resume.
+_READ_BYTES = 1 << 24
+
+
+@dataclass(frozen=True)
+class Field:
+    """One per-pose array of a chunk record: ``name``, numpy ``dtype`` (stored little-endian)
+    and the shape of one pose's row (``()`` for a scalar per pose)."""
+
+    name: str
+    dtype: str
+    row_shape: tuple[int, ...] = ()
+
+    @property
+    def stored(self) -> np.dtype:
+        return np.dtype(self.dtype).newbyteorder("<")
+
+    @property
+    def row_bytes(self) -> int:
+        return self.stored.itemsize * math.prod(self.row_shape)
+
+
+class WorkFile:
+    """An open work file: the header, which chunks are done, appending and reading records.
+
+    Use :meth:`create` (a new job) or :meth:`resume` (an interrupted one); ``read`` returns the
+    rows of one field over a range of poses, from the records (their CRC32 checked again).
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        fd: int,
+        fields: Sequence[Field],
+        n_poses: int,
+        chunk_size: int,
+        image: bytes,
+        end: int,
+        offsets: np.ndarray,
+        crcs: np.ndarray,
+    ) -> None:
+        self.path = path
+        self.image = image
+        self.fields = tuple(fields)
+        self.n_poses = int(n_poses)
+        self.chunk_size = int(chunk_size)
+        self._index = {f.name: i for i, f in enumerate(self.fields)}
+        self._fd: int | None = fd
+        self._end = int(end)
+        self._offsets = offsets  # (n_chunks,) int64: where each chunk's fields start, -1: not done
+        self._crcs = crcs  # (n_chunks, n_fields) uint32
+
+    # -- layout
+
+    @property
+    def n_chunks(self) -> int:
+        return int(self._offsets.size)
+
+    def rows_of(self, k: int) -> int:
+        """Poses of chunk ``k``."""
+        start = int(k) * self.chunk_size
+        return max(0, min(start + self.chunk_size, self.n_poses) - start)
+
+    @property
+    def done(self) -> np.ndarray:
+        """(n_chunks,) bool: the chunk's record is in the file."""
+        return self._offsets >= 0
+
+    @property
+    def pending_chunks(self) -> list[int]:
+        """Indices of the chunks not done yet, ascending."""
+        return [int(k) for k in np.flatnonzero(self._offsets < 0)]
+
+    # -- creating and reopening
+
+    @staticmethod
+    def _definition(fields: Sequence[Field], n_poses: int, chunk_size: int) -> bytes:
+        return json.dumps(
+            {
+                "fields": [[f.name, f.stored.str, list(f.row_shape)] for f in fields],
+                "n_poses": int(n_poses),
+                "chunk_size": int(chunk_size),
+            },
+            sort_keys=True,
+        ).encode("utf-8")
+
+    @classmethod
+    def create(
+        cls,
+        path: str | os.PathLike,
+        image: bytes,
+        fields: Sequence[Field],
+        n_poses: int,
+        chunk_size: int,
+    ) -> WorkFile:
+        """A new work file at ``path`` (replacing one there) holding the header ``image``.
+
+        Written as ``path + ".tmp"``, fsynced and renamed: an interrupt or a failed write at any
+        moment leaves no new work file (the old one, if any, as it was) or a whole header.
+
+        Raises
+        ------
+        OutputFileError
+            The file cannot be written (one line naming it and the cause).
+        """
+        path = Path(path)
+        definition = cls._definition(fields, n_poses, chunk_size)
+        lengths = _FILE_HEAD.pack(len(definition), len(image), 0)[:16]
+        crc = zlib.crc32(definition, zlib.crc32(image, zlib.crc32(MAGIC + lengths)))
+        head = MAGIC + lengths + struct.pack("<I", crc & 0xFFFFFFFF) + definition + image
+        tmp = Path(str(path) + ".tmp")
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
+            try:
+                _write_all(fd, head)
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+            os.replace(tmp, path)
+        except OSError as e:
+            tmp.unlink(missing_ok=True)
+            raise write_error(tmp if tmp.exists() else path, e) from e
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        _fsync_folder(path.parent)
+        try:
+            fd = os.open(path, os.O_RDWR)
+        except OSError as e:
+            raise write_error(path, e) from e
+        n_chunks = -(-int(n_poses) // int(chunk_size)) if n_poses else 0
+        return cls(
+            path, fd, fields, n_poses, chunk_size, image, len(head),
+            np.full(n_chunks, -1, dtype=np.int64),
+            np.zeros((n_chunks, len(fields)), dtype=np.uint32),
+        )  # fmt: skip
+
+    @staticmethod
+    def read_header(path: str | os.PathLike) -> bytes:
+        """The header image of the work file ``path`` (checked against its CRC32).
+
+        Raises
+        ------
+        ResultFileError
+            No such file, or not a whole rpmap work file (one line: run without --resume).
+        """
+        path = Path(path)
+        try:
+            with open(path, "rb") as fh:
+                definition, image, _ = _read_head(fh, path)
+        except OSError as e:
+            raise _damaged(path, e.strerror or str(e)) from e
+        del definition
+        return image
+
+    @classmethod
+    def resume(
+        cls,
+        path: str | os.PathLike,
+        fields: Sequence[Field],
+        n_poses: int,
+        chunk_size: int,
+    ) -> WorkFile:
+        """Reopen the work file ``path`` to continue it: its valid records count as done, and
+        the file is cut after the last of them (a torn or damaged tail is dropped).
+
+        Raises
+        ------
+        ResultFileError
+            The file is missing, its header is damaged or it was made with another record
+            layout (one line: run without --resume).
+        OutputFileError
+            The file cannot be opened for writing.
+        """
+        path = Path(path)
+        try:
+            fd = os.open(path, os.O_RDWR)
+        except FileNotFoundError as e:
+            raise _damaged(path, "no such file") from e
+        except OSError as e:
+            raise write_error(path, e) from e
+        try:
+            with os.fdopen(os.dup(fd), "rb") as fh:
+                definition, image, start = _read_head(fh, path)
+                if definition != cls._definition(fields, n_poses, chunk_size):
+                    raise _damaged(path, "made for another layout of results")
+                n_chunks = -(-int(n_poses) // int(chunk_size)) if n_poses else 0
+                offsets = np.full(n_chunks, -1, dtype=np.int64)
+                crcs = np.zeros((n_chunks, len(fields)), dtype=np.uint32)
+                end = _scan_records(fh, start, fields, n_poses, chunk_size, offsets, crcs)
+            if end < os.fstat(fd).st_size:
+                os.ftruncate(fd, end)  # the torn or damaged tail
+        except OSError as e:
+            os.close(fd)
+            raise _damaged(path, e.strerror or str(e)) from e
+        except BaseException:
+            os.close(fd)
+            raise
+        return cls(path, fd, fields, n_poses, chunk_size, image, end, offsets, crcs)
+
+    # -- writing
+
+    def append(self, chunks: Sequence[tuple[int, Mapping[str, np.ndarray]]]) -> None:
+        """Append one record per ``(chunk index, {field name: rows})``; the chunks count as done
+        once all of them are written.
+
+        Raises
+        ------
+        OutputFileError
+            A write failed (the records of this call are cut off again; the file stays as
+            before the call, so ``--resume`` continues it).
+        ValueError
+            A field is missing or has the wrong number of rows or row shape.
+        """
+        if self._fd is None:
+            raise ValueError(f"{self.path}: work file is closed")
+        parts: list[bytes | memoryview] = []
+        placed: list[tuple[int, int, list[int]]] = []
+        position = self._end
+        for k, arrays in chunks:
+            k = int(k)
+            if not 0 <= k < self.n_chunks:
+                raise ValueError(f"chunk {k} outside 0 … {self.n_chunks - 1}")
+            rows = self.rows_of(k)
+            blobs = []
+            for f in self.fields:
+                a = np.ascontiguousarray(arrays[f.name], dtype=f.stored)
+                if a.shape != (rows, *f.row_shape):
+                    raise ValueError(
+                        f"chunk {k}: {f.name} has shape {a.shape}, expected {(rows, *f.row_shape)}"
+                    )
+                blobs.append(a.data.cast("B"))
+            field_crcs = [zlib.crc32(b) & 0xFFFFFFFF for b in blobs]
+            head = _RECORD_HEAD.pack(_RECORD_MAGIC, k, rows) + struct.pack(
+                f"<{len(field_crcs)}I", *field_crcs
+            )
+            head += struct.pack("<I", zlib.crc32(head) & 0xFFFFFFFF)
+            parts.append(head)
+            parts.extend(blobs)
+            placed.append((k, position + len(head), field_crcs))
+            position += len(head) + sum(b.nbytes for b in blobs)
+        try:
+            os.lseek(self._fd, self._end, os.SEEK_SET)
+            for part in parts:
+                _write_all(self._fd, part)
+        except OSError as e:
+            self._cut()
+            raise write_error(self.path, e) from e
+        except BaseException:
+            self._cut()
+            raise
+        self._end = position
+        for k, offset, field_crcs in placed:
+            if self._offsets[k] < 0:
+                self._offsets[k] = offset
+                self._crcs[k] = field_crcs
+
+    def _cut(self) -> None:
+        """Drop whatever an unfinished :meth:`append` wrote (best effort; resume does it too)."""
+        try:
+            if self._fd is not None:
+                os.ftruncate(self._fd, self._end)
+        except OSError:
+            pass
+
+    # -- reading
+
+    def read(self, name: str, start: int, stop: int) -> np.ndarray:
+        """Rows ``[start, stop)`` of field ``name`` (every chunk they touch must be done).
+
+        Raises
+        ------
+        ResultFileError
+            A chunk is not done, or its record no longer matches its checksum.
+        """
+        i = self._index[name]
+        f = self.fields[i]
+        start, stop = int(start), int(stop)
+        out = np.empty((max(0, stop - start), *f.row_shape), dtype=f.stored)
+        if stop <= start:
+            return out
+        c = self.chunk_size
+        fd = self._fd if self._fd is not None else None
+        if fd is None:
+            raise ValueError(f"{self.path}: work file is closed")
+        for k in range(start // c, (stop - 1) // c + 1):
+            offset = int(self._offsets[k])
+            if offset < 0:
+                raise ResultFileError(f"{self.path}: chunk {k} is not computed yet")
+            rows = self.rows_of(k)
+            before = sum(g.row_bytes for g in self.fields[:i]) * rows
+            size = f.row_bytes * rows
+            data = os.pread(fd, size, offset + before)
+            if len(data) != size or (zlib.crc32(data) & 0xFFFFFFFF) != int(self._crcs[k, i]):
+                raise _damaged(self.path, f"chunk {k} ({name}) changed since it was written")
+            rows_k = np.frombuffer(data, dtype=f.stored).reshape(rows, *f.row_shape)
+            a, b = max(start, k * c), min(stop, k * c + rows)
+            out[a - start : b - start] = rows_k[a - k * c : b - k * c]
+        return out
+
+    def field(self, name: str) -> FieldReader:
+        """``work.field(name)[a:b]`` is ``work.read(name, a, b)``."""
+        return FieldReader(self, name)
+
+    def close(self) -> None:
+        """Close the file (it stays: ``--resume`` continues it)."""
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+    def remove(self) -> None:
+        """Close and delete the work file (the job is finished)."""
+        self.close()
+        self.path.unlink(missing_ok=True)
+
+
+class FieldReader:
+    """One field of a work file, sliced like a dataset: ``reader[a:b]``."""
+
+    def __init__(self, work: WorkFile, name: str) -> None:
+        self.work = work
+        self.name = name
+        f = work.fields[work._index[name]]
+        self.shape = (work.n_poses, *f.row_shape)
+
+    def __getitem__(self, rows: slice) -> np.ndarray:
+        start, stop, step = rows.indices(self.work.n_poses)
+        if step != 1:
+            raise ValueError("rows must be a contiguous slice")
+        return self.work.read(self.name, start, stop)
+
+
+#: Bytes allowed for a work file's header in :func:`estimate_bytes` (its HDF5 image holds the
+#: robot file text, the grid and the attributes: 16-20 kB on the shipped robots).
+HEADER_ALLOWANCE = 1 << 16
+
+
+def estimate_bytes(
+    fields: Sequence[Field], n_poses: int, chunk_size: int, header_bytes: int = HEADER_ALLOWANCE
+) -> int:
+    """Size in bytes of a work file once every chunk is written: ``header_bytes`` for its header,
+    then one record per chunk (its head and its rows)."""
+    n_chunks = -(-int(n_poses) // max(1, int(chunk_size))) if n_poses else 0
+    head = _RECORD_HEAD.size + 4 * len(fields) + 4
+    return int(header_bytes + n_chunks * head + int(n_poses) * sum(f.row_bytes for f in fields))
+
+
+def work_progress(path: str | os.PathLike, fields: Sequence[Field] | None = None) -> np.ndarray:
+    """(n_chunks,) bool: the chunks whose records are whole in the work file ``path``, read
+    without changing it (for tests and tools watching a run; ``fields`` default: the file's own).
+
+    Raises
+    ------
+    ResultFileError
+        The file is missing or its header is damaged.
+    """
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            definition, _, start = _read_head(fh, path)
+            spec = json.loads(definition)
+            stored = [Field(name, dtype, tuple(shape)) for name, dtype, shape in spec["fields"]]
+            n_poses, chunk_size = int(spec["n_poses"]), int(spec["chunk_size"])
+            fields = stored if fields is None else fields
+            n_chunks = -(-n_poses // chunk_size) if n_poses else 0
+            offsets = np.full(n_chunks, -1, dtype=np.int64)
+            crcs = np.zeros((n_chunks, len(fields)), dtype=np.uint32)
+            _scan_records(fh, start, fields, n_poses, chunk_size, offsets, crcs)
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise _damaged(path, str(e)) from e
+    return offsets >= 0
+
+
+def _damaged(path: Path, why: str) -> ResultFileError:
+    return ResultFileError(
+        f"{path}: damaged work file ({why}); run without --resume to start again"
+    )
+
+
+def _write_all(fd: int, data: Any) -> None:
+    view = memoryview(data).cast("B")
+    while view.nbytes:
+        written = os.write(fd, view)
+        view = view[written:]
+
+
+def _fsync_folder(folder: Path) -> None:
+    """Make a rename in ``folder`` durable (best effort: not every file system allows it)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _read_head(fh: Any, path: Path) -> tuple[bytes, bytes, int]:
+    """(definition, header image, offset of the first record) of an open work file."""
+    head = fh.read(len(MAGIC) + _FILE_HEAD.size)
+    if len(head) < len(MAGIC) + _FILE_HEAD.size or head[: len(MAGIC)] != MAGIC:
+        raise _damaged(path, "not an rpmap work file, or its header is cut off")
+    n_def, n_image, crc = _FILE_HEAD.unpack(head[len(MAGIC) :])
+    if n_def + n_image > MAX_HEADER_BYTES:
+        raise _damaged(path, "header too large")
+    definition = fh.read(n_def)
+    image = fh.read(n_image)
+    lengths = head[len(MAGIC) : len(MAGIC) + 16]
+    expected = zlib.crc32(definition, zlib.crc32(image, zlib.crc32(MAGIC + lengths)))
+    if len(definition) != n_def or len(image) != n_image or expected & 0xFFFFFFFF != crc:
+        raise _damaged(path, "its header does not match its checksum")
+    return definition, image, len(head) + n_def + n_image
+
+
+def _scan_records(
+    fh: Any,
+    start: int,
+    fields: Sequence[Field],
+    n_poses: int,
+    chunk_size: int,
+    offsets: np.ndarray,
+    crcs: np.ndarray,
+) -> int:
+    """Read the records from ``start``, fill ``offsets``/``crcs`` of the valid ones; the offset
+    where the valid records end (the first torn, damaged or foreign record, or the file's end)."""
+    head_size = _RECORD_HEAD.size + 4 * len(fields) + 4
+    n_chunks = offsets.size
+    position = start
+    fh.seek(position)
+    while True:
+        head = fh.read(head_size)
+        if len(head) < head_size:
+            return position
+        magic, k, rows = _RECORD_HEAD.unpack(head[: _RECORD_HEAD.size])
+        (head_crc,) = struct.unpack("<I", head[-4:])
+        if magic != _RECORD_MAGIC or zlib.crc32(head[:-4]) & 0xFFFFFFFF != head_crc:
+            return position
+        expected_rows = max(0, min(k * chunk_size + chunk_size, n_poses) - k * chunk_size)
+        if k >= n_chunks or rows != expected_rows:
+            return position
+        field_crcs = struct.unpack(f"<{len(fields)}I", head[_RECORD_HEAD.size : -4])
+        for f, want in zip(fields, field_crcs, strict=True):
+            left = f.row_bytes * rows
+            crc = 0
+            while left:
+                block = fh.read(min(left, _READ_BYTES))
+                if not block:
+                    return position
+                crc = zlib.crc32(block, crc)
+                left -= len(block)
+            if crc & 0xFFFFFFFF != want:
+                return position
+        if offsets[k] < 0:
+            offsets[k] = position + head_size
+            crcs[k] = field_crcs
+        position = fh.tell()
+
+
+__all__ = ["HEADER_ALLOWANCE", "MAGIC", "Field", "FieldReader", "WorkFile", "estimate_bytes", "work_progress"]
