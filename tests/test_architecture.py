@@ -181,6 +181,8 @@ def test_imports_in_function_bodies_are_declared_lazy_modules():
         if inside
         and not any(_under(target, lazy) for lazy in LAZY)
         and not (_under(name, "rpmap.cli") and _under(target, "rpmap"))
+        # the entry point installs the SIGINT handling before it imports the CLI
+        and not (name == "rpmap.__main__" and _under(target, "rpmap.cli"))
         and not (_under(name, "rpmap.cli") and _under(target, "click"))
         # rpmap.kernels compiles kernels on demand: importing it must not load them
         and not (_under(name, "rpmap.kernels") and _under(target, "rpmap"))

@@ -560,7 +560,7 @@ def test_an_interrupt_is_never_swallowed(tmp_path, monkeypatch):
 
 #: ``python -m rpmap ARGS`` that says "started" once Python is up and rpmap's code begins (a
 #: SIGINT while the interpreter itself starts is Python's, before any rpmap code); SIGINT is
-#: then the default action until the command takes it over, as in rpmap/__main__.py.
+#: then the default action until rpmap/__main__.py takes it over.
 STARTED = (
     "import signal, sys, runpy; signal.signal(signal.SIGINT, signal.SIG_DFL); "
     "print('started', flush=True); sys.argv = ['rpmap', *sys.argv[1:]]; "
@@ -603,6 +603,113 @@ def test_sigint_in_the_first_milliseconds_then_resume(tmp_path):
         got = read_map(out)
         for what in ("good_bits", "undecided_bits", "reachable", "singular", "conditioning"):
             assert np.array_equal(getattr(got, what), getattr(expected, what)), (delay, what)
+
+
+def console_entry_point() -> tuple[str, str]:
+    """(module, function) of the ``rpmap`` console script, as pyproject.toml declares it."""
+    import tomllib
+
+    spec = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]["rpmap"]
+    module, _, function = spec.partition(":")
+    return module, function
+
+
+#: The ``rpmap`` console script as pip writes it for the entry point ``{module}:{function}``
+#: (``import re, sys; from MODULE import FUNCTION; sys.exit(FUNCTION())``), saying "started"
+#: between the import of the entry point and the call; ``python -c CONSOLE ARGS``.
+CONSOLE = (
+    "import re, sys; from {module} import {function}; print('started', flush=True); "
+    "sys.argv[0] = 'rpmap'; sys.exit({function}())"
+)
+
+#: Sends this process SIGINT when the import of module ``sys.argv[1]`` begins (the interrupt
+#: lands inside that import), then runs the rest of ``sys.argv`` as ``rpmap``, through the
+#: console script's entry point or ``python -m rpmap``.
+INTERRUPTED_IMPORT = """
+import os, runpy, signal, sys
+target, route = sys.argv[1], sys.argv[2]
+class InterruptAtImport:
+    def find_spec(self, name, path=None, target_module=None):
+        if name == target:
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), signal.SIGINT)
+        return None
+sys.meta_path.insert(0, InterruptAtImport())
+sys.argv = ['rpmap', *sys.argv[3:]]
+if route == 'module':
+    runpy.run_module('rpmap', run_name='__main__', alter_sys=True)
+else:
+    module, function = route.split(':')
+    entry = getattr(__import__(module, fromlist=[function]), function)
+    sys.exit(entry())
+"""
+
+
+def _assert_one_interrupted_line(proc: subprocess.CompletedProcess | subprocess.Popen, stderr):
+    assert "Traceback" not in stderr, stderr
+    assert proc.returncode == 130, (proc.returncode, stderr)
+    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "interrupted" in lines[0], stderr
+
+
+@pytest.mark.parametrize("route", ["console script", "python -m rpmap"])
+@pytest.mark.parametrize("module", ["rpmap.cli", "click", "numpy", "h5py"])
+def test_an_interrupt_during_the_imports_is_one_line_and_130(route, module, tmp_path):
+    """SIGINT while the CLI and the command's libraries are imported (the first few hundred
+    milliseconds; here delivered exactly when the import of ``module`` begins): one line
+    ``rpmap: interrupted``, exit status 130, no traceback — through the entry point of the
+    console script (read from pyproject.toml) and through ``python -m rpmap``."""
+    shutil.copy(PLANAR_3RR, tmp_path / "R.yaml")
+    entry = ":".join(console_entry_point()) if route == "console script" else "module"
+    args = ["areas", "R.yaml", *SMALL_GRID, "-j", "1", "-q", "-o", "m.h5"]
+    proc = subprocess.run(
+        [sys.executable, "-c", INTERRUPTED_IMPORT, module, entry, *args],
+        cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True,
+        text=True, timeout=SUBPROCESS_SECONDS,
+    )  # fmt: skip
+    _assert_one_interrupted_line(proc, proc.stderr)
+    assert files_in(tmp_path) == {"R.yaml"}
+
+
+def test_the_entry_point_takes_sigint_before_it_imports_the_cli():
+    """Importing the console script's entry point installs rpmap's SIGINT handling and imports
+    neither click nor rpmap.cli (those come after, inside the handling)."""
+    module, function = console_entry_point()
+    probe = (
+        f"import signal, sys; from {module} import {function}; "
+        "print(signal.getsignal(signal.SIGINT) is not signal.default_int_handler, "
+        "'click' in sys.modules, 'rpmap.cli' in sys.modules)"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run(
+        [sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=60
+    )
+    assert out.stdout.split() == ["True", "False", "False"], out.stdout + out.stderr
+
+
+def test_sigint_at_any_moment_of_the_console_script_is_one_line(tmp_path):
+    """The console script (its entry point from pyproject.toml, as pip runs it) interrupted
+    0, 5, 20, 50, 100 and 300 ms after the entry point is imported (CLI imports, the command's
+    imports, the map): one line, exit 130, no traceback — or the finished map (exit 0)."""
+    shutil.copy(PLANAR_3RR, tmp_path / "R.yaml")
+    module, function = console_entry_point()
+    script = CONSOLE.format(module=module, function=function)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    for delay in (0.0, 0.005, 0.02, 0.05, 0.1, 0.3):
+        out = f"m{delay}.h5"
+        args = ["areas", "R.yaml", *SMALL_GRID, "-j", "1", "-q", "-o", out]
+        proc = subprocess.Popen(
+            [sys.executable, "-c", script, *args], cwd=tmp_path, env=env,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        assert proc.stdout.readline() == "started\n"
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=SUBPROCESS_SECONDS)
+        if proc.returncode == 0:  # finished before the signal came
+            assert (tmp_path / out).exists() and "Traceback" not in stderr, (delay, stderr)
+        else:
+            _assert_one_interrupted_line(proc, stderr)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -80,6 +80,10 @@ class RpmapGroup(LazyGroup):
 
         try:
             ctx = super().make_context(info_name, args, parent=parent, **extra)
+        except KeyboardInterrupt:  # while the options are parsed: not click's "Aborted!", 1
+            restore()
+            click.echo("rpmap: interrupted", err=True)
+            sys.exit(130)
         except BaseException:
             restore()
             raise
