@@ -42,5 +42,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    sys.argv[0] = "rpmap"
     main()

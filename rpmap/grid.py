@@ -31,6 +31,7 @@ import numpy.typing as npt
 
 from rpmap._typing import FloatArray
 from rpmap.errors import PoseError
+from rpmap.limits import MAX_CHUNKS
 
 FULL_TURN = 2.0 * math.pi
 # Relative tolerance (of one full turn) for "the last value repeats the first modulo 360°" and for
@@ -258,6 +259,25 @@ def count_chunks(n_poses: int, chunk_size: int) -> int:
     if chunk_size < 1:
         raise PoseError(f"chunk size must be >= 1, got {chunk_size}")
     return -(-int(n_poses) // int(chunk_size))
+
+
+def check_chunk_count(n_poses: int, chunk_size: int) -> int:
+    """The number of chunks (:func:`count_chunks`), refused in one line above
+    :data:`rpmap.limits.MAX_CHUNKS` (a tiny ``--chunk-size`` on a large grid).
+
+    Raises
+    ------
+    PoseError
+        ``--chunk-size N gives K chunks of the P-pose grid, more than MAX_CHUNKS; ...``.
+    """
+    n_chunks = count_chunks(n_poses, chunk_size)
+    if n_chunks > MAX_CHUNKS:
+        raise PoseError(
+            f"--chunk-size {chunk_size} gives {n_chunks} chunks of the {n_poses}-pose grid, more "
+            f"than {MAX_CHUNKS}; give a larger --chunk-size (at least "
+            f"{-(-int(n_poses) // MAX_CHUNKS)})"
+        )
+    return n_chunks
 
 
 def chunk_range(n_poses: int, chunk_size: int, chunk_index: int) -> tuple[int, int]:

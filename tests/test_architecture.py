@@ -21,7 +21,7 @@ PACKAGE = ROOT / "rpmap"
 #: tried first). A module may import its own layer and the layers below it.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("rpmap.errors", "rpmap._typing", "rpmap._version", "rpmap.signs", "rpmap.grid",
-     "rpmap.inputfile", "rpmap.outputfile"),  # base modules
+     "rpmap.inputfile", "rpmap.outputfile", "rpmap.limits"),  # base modules
     ("rpmap.robot",),
     ("rpmap.kinematics",),
     ("rpmap.feasibility",),

@@ -13,6 +13,7 @@ import signal
 import time
 from pathlib import Path
 
+import click
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -278,6 +279,108 @@ def test_huge_grids_are_refused(tmp_path, command):
         result = run([*command, *grids, *force, "-o", out])
         assert_one_line_error(result, "1e+10 poses", "2^31")
     assert not out.exists()
+
+
+def integer_options() -> list[tuple[tuple[str, ...], click.Option]]:
+    """(command words, option) for every option of the ``rpmap`` command tree that takes an
+    integer, found by walking the tree (a new integer option is found too); ``-v``-style count
+    options take no value and are left out."""
+    found: list[tuple[tuple[str, ...], click.Option]] = []
+
+    def walk(command: click.Command, words: tuple[str, ...]) -> None:
+        ctx = click.Context(command)
+        if isinstance(command, click.Group):
+            for name in command.list_commands(ctx):
+                walk(command.get_command(ctx, name), (*words, name))
+        for param in command.params:
+            if (
+                isinstance(param, click.Option)
+                and isinstance(param.type, click.types.IntParamType)
+                and not param.count
+            ):
+                found.append((words, param))
+
+    walk(main, ())
+    return found
+
+
+INTEGER_OPTIONS = integer_options()
+
+
+@pytest.mark.parametrize(
+    "words, option", INTEGER_OPTIONS, ids=[" ".join([*w, o.opts[-1]]) for w, o in INTEGER_OPTIONS]
+)
+def test_every_integer_option_is_bounded_and_refuses_values_outside(words, option):
+    """Every integer option has a minimum and a maximum (click.IntRange; its default inside):
+    0, negatives, 10¹⁵ and the values just outside are one line (``rpmap: error: Invalid value
+    for '--opt' …``) and exit 2 while the command line is read — the command never runs, so
+    nothing is allocated."""
+    assert isinstance(option.type, click.IntRange), f"{option.opts}: no bounds"
+    low, high = option.type.min, option.type.max
+    assert low is not None and high is not None, f"{option.opts}: bounds {low}, {high}"
+    assert not option.type.min_open and not option.type.max_open
+    if option.default is not None:
+        assert low <= option.default <= high
+    command = main
+    for word in words:
+        command = command.get_command(click.Context(command), word)
+    arguments = [
+        "X" for p in command.params if isinstance(p, click.Argument) and p.required
+    ]  # never read: the option comes first and fails first
+    name = option.opts[-1]
+    outside = sorted(v for v in {low - 1, high + 1, 0, -1, -(10**15), 10**15} if not low <= v <= high)
+    for value in outside:
+        result = run([*words, name, str(value), *arguments])
+        line = assert_one_line_error(result, "Invalid value for ", f"{value} is not in the range")
+        assert f"'{name}'" in line, line
+
+
+def test_sizes_made_of_bounded_options_are_refused_before_anything_runs(tmp_path):
+    """Products of options within their bounds that would still allocate too much: chunks of a
+    grid (--chunk-size 1 on 10⁷ poses), perturbed cycles × cycle points, directions × poses,
+    control steps of a simulation and integrator steps per control period — one line each,
+    exit 2, no file written."""
+    crosshead = ROOT / "robots" / "crosshead.yaml"
+    cycle = ROOT / "configs" / "crosshead_cycle.yaml"
+    out = tmp_path / "out.h5"
+    cases = [
+        (
+            ["areas", PLANAR_3RR, "--grid", "x=-0.4:0.4:10000", "--grid", "y=-0.4:0.4:1000",
+             "--chunk-size", "1", "--force", "-q", "-o", out],
+            "gives 10000000 chunks",
+        ),
+        (
+            ["capacity", PLANAR_3RR, "--grid", "x=-0.4:0.4:10000", "--grid", "y=-0.4:0.4:1000",
+             "--chunk-size", "2", "-q", "-o", out],
+            "gives 5000000 chunks",
+        ),
+        (
+            ["trajectory", crosshead, cycle, "--samples", "10000", "-q", "-o", out],
+            "--samples 10000: 10000 perturbed cycles of",
+        ),
+        (
+            ["stiffness", "eval", PLANAR_4RR, "--grid", "x=0.1:0.4:100", "--grid", "y=0.1:0.4:100",
+             "--forces", "1,1,1,1", "--directions", "3600"],
+            "--directions 3600: 3600 directions at 10000 poses",
+        ),
+        (
+            ["stiffness", "control", PLANAR_4RR, "--task", "isotropic", "--load", "1,0", "--grid",
+             "x=0.1:0.4:100", "--grid", "y=0.1:0.4:100", "--directions", "3600", "-o", out],
+            "--directions 3600: 3600 directions at 10000 poses",
+        ),
+        (
+            ["simulate", crosshead, cycle, "--control-period", "1e-9", "--max-step", "1e-9",
+             "-o", out],
+            "--control-period 1e-09 s gives",
+        ),
+        (
+            ["simulate", crosshead, cycle, "--max-step", "1e-9", "-o", out],
+            "--max-step 1e-09 s: more than 1000 integrator steps per control period",
+        ),
+    ]  # fmt: skip
+    for args, message in cases:
+        assert_one_line_error(run(args), message)
+        assert not out.exists() and not list(tmp_path.iterdir()), args
 
 
 def test_too_many_pose_rows_are_refused(tmp_path):

@@ -57,8 +57,21 @@ class LazyGroup(click.Group):
         return getattr(importlib.import_module(module), attr)
 
 
+#: Click's "no arguments: show the help" (a UsageError since click 8.2): shown as click shows it.
+_HELP_ERRORS = tuple(
+    e for e in (getattr(click.exceptions, "NoArgsIsHelpError", None),) if e is not None
+)
+
+
+def _usage_line(error: click.UsageError) -> str:
+    """A usage error (a bad option value, an unknown option, a missing argument) as one line."""
+    where = error.ctx.command_path if error.ctx is not None else "rpmap"
+    return f"{' '.join(error.format_message().split())} (see {where} --help)"
+
+
 class RpmapGroup(LazyGroup):
-    """The root group: turns RpmapError into one line and exit status 2."""
+    """The root group: turns RpmapError and click's usage errors into one line and exit status
+    2."""
 
     def make_context(self, info_name, args, parent=None, **extra):
         argv = list(args)
@@ -84,6 +97,12 @@ class RpmapGroup(LazyGroup):
             restore()
             click.echo("rpmap: interrupted", err=True)
             sys.exit(130)
+        except click.UsageError as e:
+            restore()
+            if isinstance(e, _HELP_ERRORS):
+                raise
+            click.echo(f"rpmap: error: {_usage_line(e)}", err=True)
+            sys.exit(2)
         except BaseException:
             restore()
             raise
@@ -98,6 +117,11 @@ class RpmapGroup(LazyGroup):
             result = super().invoke(ctx)
         except RpmapError as e:
             click.echo(f"rpmap: error: {e}", err=True)
+            sys.exit(2)
+        except click.UsageError as e:  # of a sub-command (its options are read here)
+            if isinstance(e, _HELP_ERRORS):
+                raise
+            click.echo(f"rpmap: error: {_usage_line(e)}", err=True)
             sys.exit(2)
         except KeyboardInterrupt:
             click.echo("rpmap: interrupted", err=True)

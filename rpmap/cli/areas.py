@@ -12,6 +12,7 @@ from rpmap.cli.capacity import capacity_options
 from rpmap.cli.common import FINITE_FLOAT, command_line
 from rpmap.cli.warmup import compile_notice
 from rpmap.feasibility import ENGINES
+from rpmap.limits import MAX_CHUNK_SIZE, MAX_JOBS
 from rpmap.outputfile import check_outputs, check_size_limit
 
 
@@ -55,7 +56,7 @@ def _kernel_groups(engine, robot, numpy_only: bool) -> list[str]:
 @click.option(
     "-j",
     "--jobs",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_JOBS),
     default=2,
     show_default=True,
     help="Worker processes (with --backend dask: tasks at once; default the whole cluster).",
@@ -69,7 +70,7 @@ def _kernel_groups(engine, robot, numpy_only: bool) -> list[str]:
 )
 @click.option(
     "--chunk-size",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_CHUNK_SIZE),
     default=None,
     help="Poses per work unit [default: 1024, or the unfinished file's with --resume].",
 )

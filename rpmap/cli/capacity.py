@@ -11,6 +11,7 @@ import numpy as np
 
 from rpmap.cli.common import FINITE_FLOAT, command_line, parse_floats, robot_argument
 from rpmap.errors import PoseError
+from rpmap.limits import MAX_CHUNK_SIZE, MAX_JOBS
 from rpmap.outputfile import check_outputs, check_size_limit
 
 
@@ -140,14 +141,14 @@ def summary_lines(cf, limit: int = 10) -> list[str]:
 )
 @click.option(
     "--chunk-size",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_CHUNK_SIZE),
     default=None,
     help="Poses per work unit [default: 1024, or the unfinished file's with --resume].",
 )
 @click.option(
     "-j",
     "--jobs",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_JOBS),
     default=2,
     show_default=True,
     help="Worker processes; the file is the same for any number.",

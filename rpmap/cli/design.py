@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from rpmap.cli.common import command_line, echo_json
+from rpmap.limits import MAX_CONFIRM, MAX_GENERATIONS, MAX_JOBS, MAX_POPSIZE, MAX_SEED
 
 
 @click.command()
@@ -16,21 +17,24 @@ from rpmap.cli.common import command_line, echo_json
     "-o", "--output", required=True, type=click.Path(dir_okay=False),
     help="Result file (HDF5): every evaluated design.",
 )
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the optimiser.")
 @click.option(
-    "--maxiter", type=click.IntRange(min=0), default=20, show_default=True,
+    "--seed", type=click.IntRange(min=0, max=MAX_SEED), default=0, show_default=True,
+    help="Seed of the optimiser.",
+)
+@click.option(
+    "--maxiter", type=click.IntRange(min=0, max=MAX_GENERATIONS), default=20, show_default=True,
     help="Generations after the initial population.",
 )
 @click.option(
-    "--popsize", type=click.IntRange(min=1), default=15, show_default=True,
+    "--popsize", type=click.IntRange(min=1, max=MAX_POPSIZE), default=15, show_default=True,
     help="Designs per generation per variable.",
 )
 @click.option(
-    "-j", "--workers", type=click.IntRange(min=1), default=1, show_default=True,
+    "-j", "--workers", type=click.IntRange(min=1, max=MAX_JOBS), default=1, show_default=True,
     help="Threads evaluating a generation (the result does not depend on it).",
 )
 @click.option(
-    "--confirm", type=click.IntRange(min=1), default=3, show_default=True,
+    "--confirm", type=click.IntRange(min=1, max=MAX_CONFIRM), default=3, show_default=True,
     help="Best coarse-grid designs re-evaluated on the full required grid.",
 )
 @click.option("--resume", is_flag=True, help="Re-use the designs of an interrupted run.")

@@ -10,6 +10,7 @@ import numpy as np
 
 from rpmap.cli.common import echo_json
 from rpmap.outputfile import atomic_output, check_outputs
+from rpmap.signs import MAX_DRIVES
 
 if TYPE_CHECKING:
     from rpmap.io.areas import MapFile
@@ -101,7 +102,7 @@ def export(map_file: str, output: str, fmt: str, as_json: bool) -> None:
 @click.argument("map_b", type=click.Path(dir_okay=False))
 @click.option(
     "--limit",
-    type=click.IntRange(min=0),
+    type=click.IntRange(min=0, max=2**MAX_DRIVES),
     default=10,
     show_default=True,
     help="Sign vectors listed in the difference summary.",

@@ -7,6 +7,9 @@ from pathlib import Path
 import click
 
 from rpmap.cli.common import FINITE_FLOAT
+from rpmap.limits import MAX_VOXELS
+from rpmap.plotting.map_slice import MAX_PANELS
+from rpmap.signs import MAX_DRIVES
 
 DEFAULT_DPI = 100
 
@@ -38,7 +41,11 @@ sign_option = click.option(
     help="A sign vector to draw, e.g. +-+- or '[+1 -1 +1 -1]'; repeatable.",
 )
 top_option = click.option(
-    "--top", type=int, default=None, metavar="K", help="Draw the K best covered sign vectors."
+    "--top",
+    type=click.IntRange(min=1, max=2**MAX_DRIVES),
+    default=None,
+    metavar="K",
+    help="Draw the K best covered sign vectors.",
 )
 slice_option = click.option(
     "--slice",
@@ -157,7 +164,11 @@ def areas(
     "spread over its axis].",
 )
 @click.option(
-    "--count", type=int, default=6, show_default=True, help="Number of slices without --at."
+    "--count",
+    type=click.IntRange(min=1, max=MAX_PANELS),
+    default=6,
+    show_default=True,
+    help="Number of slices without --at.",
 )
 @_axes_option(2, "x,y")
 @slice_option
@@ -203,7 +214,7 @@ def slices(
 @slice_option
 @click.option(
     "--max-voxels",
-    type=int,
+    type=click.IntRange(min=1, max=MAX_VOXELS),
     default=24,
     show_default=True,
     help="At most this many voxels per axis (the grid is sampled with a stride).",

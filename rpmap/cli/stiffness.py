@@ -9,6 +9,7 @@ from rpmap.cli.common import echo_json, open_robot, parse_floats, robot_argument
 from rpmap.cli.stiffness_control import control
 from rpmap.cli.stiffness_poses import choose_poses, parse_gear_ratio, with_pose_options
 from rpmap.errors import PoseError
+from rpmap.limits import MAX_DIRECTIONS
 
 
 @click.group()
@@ -55,7 +56,7 @@ def stiffness() -> None:
 @click.option(
     "--directions",
     "n_directions",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_DIRECTIONS),
     default=None,
     help="Also K_S along N directions spread over the circle/sphere (min and max shown).",
 )

@@ -14,6 +14,7 @@ from rpmap.cli.common import (
 )
 from rpmap.cli.stiffness_poses import choose_poses, parse_gear_ratio, with_pose_options
 from rpmap.inputfile import read_yaml_file
+from rpmap.limits import MAX_DIRECTIONS
 from rpmap.outputfile import check_outputs
 
 
@@ -133,14 +134,14 @@ def load_config(ctx: click.Context, param: click.Parameter, value: str | None) -
 @click.option(
     "--directions",
     "n_directions",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_DIRECTIONS),
     default=None,
     help="Store K_S of each resulting K_X along N sampled directions.",
 )
 @click.option(
     "--sweep",
     "n_sweep",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_DIRECTIONS),
     default=None,
     help="max-directional: also maximise K_S along each of N sampled directions.",
 )

@@ -9,6 +9,7 @@ import click
 
 from rpmap.cli.common import FINITE_FLOAT, FLOAT_OR_INF, command_line, echo_json
 from rpmap.cli.records import trajectory_record
+from rpmap.limits import MAX_PERTURBED_CYCLES, MAX_SEED
 from rpmap.outputfile import check_outputs
 
 
@@ -75,12 +76,18 @@ from rpmap.outputfile import check_outputs
 )
 @click.option(
     "--samples",
-    type=click.IntRange(min=0),
+    type=click.IntRange(min=0, max=MAX_PERTURBED_CYCLES),
     default=0,
     show_default=True,
     help="Number of randomly perturbed cycles to re-solve (0: skip).",
 )
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the perturbations.")
+@click.option(
+    "--seed",
+    type=click.IntRange(min=0, max=MAX_SEED),
+    default=0,
+    show_default=True,
+    help="Seed of the perturbations.",
+)
 @click.option(
     "--csv",
     "csv_file",

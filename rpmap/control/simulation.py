@@ -57,10 +57,11 @@ from scipy.integrate import solve_ivp
 from rpmap._typing import FloatArray
 from rpmap.control.distributor import ForceDistributor, min_norm_forces
 from rpmap.errors import PoseError
-from rpmap.forces.cycle import CycleDescription, CycleSamples, sample_cycle
+from rpmap.forces.cycle import MAX_SAMPLES, CycleDescription, CycleSamples, sample_cycle
 from rpmap.forces.trajectory import compute_trajectory
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.kinematics.dynamics import kinetic_energy, reduced_dynamic_force
+from rpmap.limits import MAX_SUBSTEPS
 from rpmap.robot.model import Robot
 from rpmap.signs import sign_index, sign_string, sign_vector
 
@@ -573,6 +574,11 @@ class SimulationOptions:
         for name, value, zero_ok in checks:
             if not (math.isfinite(value) and (value >= 0 if zero_ok else value > 0)):
                 raise PoseError(f"{name} must be {'≥' if zero_ok else '>'} 0, got {value:g}")
+        if self.control_period / self.max_step > MAX_SUBSTEPS:
+            raise PoseError(
+                f"--max-step {self.max_step:g} s: more than {MAX_SUBSTEPS} integrator steps per "
+                f"control period ({self.control_period:g} s); give a larger --max-step"
+            )
 
 
 @dataclass(frozen=True)
@@ -650,6 +656,12 @@ def reference_samples(
 
     A YAML cycle is sampled exactly; a sampled (CSV) cycle is interpolated linearly.
     """
+    span = cycle.duration if isinstance(cycle, CycleDescription) else cycle.t[-1] - cycle.t[0]
+    if span / control_period > MAX_SAMPLES:  # before the control instants are allocated
+        raise PoseError(
+            f"--control-period {control_period:g} s gives {span / control_period:.3g} control "
+            f"steps over the {span:g} s cycle, more than {MAX_SAMPLES}; give a larger one"
+        )
     if isinstance(cycle, CycleDescription):
         if cycle.circle_points is not None:
             raise PoseError(

@@ -32,6 +32,7 @@ import numpy.typing as npt
 
 from rpmap._typing import FloatArray
 from rpmap.errors import PoseError
+from rpmap.limits import MAX_PERTURBED_CYCLES, MAX_PERTURBED_POINTS
 from rpmap.forces.distribution import (
     DEFAULT_SOLVER,
     STATUS_SOLVED,
@@ -98,6 +99,23 @@ def perturb_loads(
     return F[None] + direction * radius[..., None]
 
 
+def check_perturbation_size(samples: int, points: int) -> None:
+    """Refuse, before anything is allocated, more than :data:`rpmap.limits.MAX_PERTURBED_CYCLES`
+    perturbed cycles or more than :data:`rpmap.limits.MAX_PERTURBED_POINTS` cycles × points.
+
+    Raises
+    ------
+    PoseError
+        One line: ``--samples K: K perturbed cycles of P points, more than …``.
+    """
+    if samples > MAX_PERTURBED_CYCLES or int(samples) * int(points) > MAX_PERTURBED_POINTS:
+        raise PoseError(
+            f"--samples {samples}: {samples} perturbed cycles of {points} points, more than "
+            f"{MAX_PERTURBED_CYCLES} cycles or {MAX_PERTURBED_POINTS} points in all; give fewer "
+            "samples (or a coarser cycle)"
+        )
+
+
 def perturbation_test(
     jacobians: npt.ArrayLike,
     F_X: npt.ArrayLike,
@@ -135,6 +153,7 @@ def perturbation_test(
     s = _as_sign(sign, n)
     if fraction < 0 or samples < 1:
         raise PoseError(f"need fraction ≥ 0 and samples ≥ 1, got {fraction}, {samples}")
+    check_perturbation_size(samples, P)
     rng = np.random.default_rng(0) if rng is None else rng
     Fp = perturb_loads(F, fraction, samples, rng)
     T = np.full((samples, P, n), np.nan)

@@ -22,7 +22,12 @@ from rpmap.forces.distribution import (
     DistributionResult,
     distribute_forces,
 )
-from rpmap.forces.robustness import PerturbationResult, perturbation_test, robustness_radius
+from rpmap.forces.robustness import (
+    PerturbationResult,
+    check_perturbation_size,
+    perturbation_test,
+    robustness_radius,
+)
 from rpmap.forces.search import (
     SignInterval,
     SignSearchResult,
@@ -248,6 +253,8 @@ def compute_trajectory(
             f"cycle coordinates {', '.join(cycle.coordinates)} do not match the robot's "
             f"{', '.join(robot.coordinates)}"
         )
+    if perturb_samples > 0:
+        check_perturbation_size(perturb_samples, len(cycle.t))
     lo = np.broadcast_to(
         np.asarray(robot.T_min if T_min is None else T_min, dtype=float), (robot.n,)
     )

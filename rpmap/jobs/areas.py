@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import tempfile
 from collections.abc import Callable, Sequence
@@ -23,7 +24,14 @@ import numpy as np
 from rpmap.capacity import CapacityOptions, capacity_attrs, capacity_for_chunk
 from rpmap.errors import SolverError
 from rpmap.feasibility import DriveBounds, FeasibilityEngine, NullspaceEngine
-from rpmap.grid import DEFAULT_CHUNK_SIZE, MapAxis, build_axes, grid_shape, poses_of_chunk
+from rpmap.grid import (
+    DEFAULT_CHUNK_SIZE,
+    MapAxis,
+    build_axes,
+    check_chunk_count,
+    grid_shape,
+    poses_of_chunk,
+)
 from rpmap.io.areas import (
     ChunkResult,
     MapFile,
@@ -406,6 +414,7 @@ def map_areas(
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
     shape = grid_shape(axes)
+    check_chunk_count(math.prod(shape), int(chunk_size))
     if len(shape) != int(robot.m):
         raise ValueError(f"{len(shape)} grid axes for a robot with m = {robot.m}")
     header = MapHeader(

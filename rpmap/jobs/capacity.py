@@ -26,6 +26,7 @@ from rpmap.grid import (
     DEFAULT_CHUNK_SIZE,
     MapAxis,
     build_axes,
+    check_chunk_count,
     count_chunks,
     grid_shape,
     poses_of_chunk,
@@ -166,6 +167,7 @@ def map_capacity(
         chunk_size = stored if stored is not None else DEFAULT_CHUNK_SIZE
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
+    check_chunk_count(math.prod(grid_shape(axes)), int(chunk_size))
     signs = sign_matrix(n)
     root_attrs = {
         "command": command,

@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rpmap._typing import FloatArray
 from rpmap.errors import PoseError, RpmapError
+from rpmap.limits import MAX_DIRECTION_VALUES, MAX_DIRECTIONS
 
 #: K_X counts as positive definite when its smallest eigenvalue exceeds this fraction of its
 #: largest eigenvalue magnitude (guards against calling round-off "stiff").
@@ -231,6 +232,24 @@ def directional_stiffness(K: ArrayLike, directions: ArrayLike) -> FloatArray:
     K = _as_stack("K", K, 3)
     d = _unit_directions(directions, K.shape[1])
     return np.einsum("di,pij,dj->pd", d, K, d)
+
+
+def check_directions(n_poses: int, count: int, option: str = "--directions") -> None:
+    """Refuse, before anything is computed, more than :data:`rpmap.limits.MAX_DIRECTIONS`
+    sampled directions, or more than :data:`rpmap.limits.MAX_DIRECTION_VALUES` directions ×
+    poses (the K_S table).
+
+    Raises
+    ------
+    PoseError
+        One line naming ``option``, the count and the limit.
+    """
+    if count > MAX_DIRECTIONS or int(n_poses) * int(count) > MAX_DIRECTION_VALUES:
+        raise PoseError(
+            f"{option} {count}: {count} directions at {n_poses} poses, more than "
+            f"{MAX_DIRECTIONS} directions or {MAX_DIRECTION_VALUES} values in all; give fewer "
+            "directions or poses"
+        )
 
 
 def sample_directions(m: int, count: int) -> FloatArray:

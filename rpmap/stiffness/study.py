@@ -21,6 +21,7 @@ from rpmap.grid import MapAxis, build_axes
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import Robot
 from rpmap.stiffness.matrices import (
+    check_directions,
     directional_stiffness,
     evaluate_stiffness,
     sample_directions,
@@ -285,6 +286,10 @@ def run_control_study(
         raise PoseError("give --directions or --sweep, not both (they share /directional)")
     if n_sweep and task != "max-directional":
         raise PoseError("--sweep belongs to max-directional")
+    if n_directions:
+        check_directions(len(pose_set.poses), n_directions, "--directions")
+    if n_sweep:
+        check_directions(len(pose_set.poses), n_sweep, "--sweep")
     threshold = DEFAULT_SINGULAR_THRESHOLD if singular_threshold is None else singular_threshold
 
     kin = evaluate_kinematics(robot, pose_set.poses)
@@ -368,6 +373,8 @@ def stiffness_at_poses(
         the motor-side J⁺), K_Xa, K_Xp, K_X, eigenvalues, positive_definite, and K_S /
         K_S_sampled {directions, K_S} when asked for.
     """
+    if n_directions:
+        check_directions(len(poses), n_directions, "--directions")
     kin = evaluate_kinematics(robot, poses)
     J = kin.jacobian if gear_ratio is None else kin.jacobian * gear_ratio[None, :, None]
     k_pose = robot.drive_stiffness(np.nan_to_num(kin.phi, nan=1.0))  # EA / L for cables
