@@ -242,14 +242,18 @@ class WorkFile:
                 offsets = np.full(n_chunks, -1, dtype=np.int64)
                 crcs = np.zeros((n_chunks, len(fields)), dtype=np.uint32)
                 end = _scan_records(fh, start, fields, n_poses, chunk_size, offsets, crcs)
-            if end < os.fstat(fd).st_size:
-                os.ftruncate(fd, end)  # the torn or damaged tail
         except OSError as e:
             os.close(fd)
             raise _damaged(path, e.strerror or str(e)) from e
         except BaseException:
             os.close(fd)
             raise
+        try:
+            if end < os.fstat(fd).st_size:
+                os.ftruncate(fd, end)  # the torn or damaged tail
+        except OSError as e:
+            os.close(fd)
+            raise write_error(path, e) from e
         return cls(path, fd, fields, n_poses, chunk_size, image, end, offsets, crcs)
 
     # -- writing
@@ -344,7 +348,10 @@ class WorkFile:
             rows = self.rows_of(k)
             before = sum(g.row_bytes for g in self.fields[:i]) * rows
             size = f.row_bytes * rows
-            data = os.pread(fd, size, offset + before)
+            try:
+                data = os.pread(fd, size, offset + before)
+            except OSError as e:
+                raise _damaged(self.path, e.strerror or str(e)) from e
             if len(data) != size or (zlib.crc32(data) & 0xFFFFFFFF) != int(self._crcs[k, i]):
                 raise _damaged(self.path, f"chunk {k} ({name}) changed since it was written")
             rows_k = np.frombuffer(data, dtype=f.stored).reshape(rows, *f.row_shape)
