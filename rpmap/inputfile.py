@@ -39,9 +39,11 @@ MAX_ALIAS_NODES = 100_000
 #: Longest description of a value in an error message, characters.
 MAX_DESCRIBED_CHARS = 60
 
-# YAML 1.1 (PyYAML) reads 1e6 and 1.0e-2 as strings (its floats need a dot); every user means a
-# number. Robot and cycle files accept them through :func:`exponent_number`.
-_YAML11_EXPONENT_FLOAT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
+#: YAML 1.1 (PyYAML) reads 1e6 and 1.0e-2 as strings (its floats need a dot); every user means a
+#: number. Robot and cycle files accept them through :func:`exponent_number` (surrounding
+#: whitespace stripped), and their JSON Schemas through this pattern.
+EXPONENT_FLOAT_PATTERN = r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+"
+_YAML11_EXPONENT_FLOAT = re.compile(EXPONENT_FLOAT_PATTERN)
 
 _BOM = "\ufeff"
 

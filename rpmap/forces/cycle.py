@@ -90,6 +90,11 @@ SPEED_ZERO_TOL = 1e-12
 MAX_SAMPLES = 1_000_000
 
 PROFILES = ("constant", "accelerate", "decelerate")
+#: The keys of a load, of a circle (those it requires) and of a centre (both required).
+LOAD_KEYS = ("constant", "normal", "tangential")
+CIRCLE_KEYS = ("center", "radius", "points", "start_angle_deg")
+CIRCLE_REQUIRED = ("center", "radius", "points")
+CENTER_KEYS = ("x", "y")
 
 
 @dataclass(frozen=True)
@@ -345,7 +350,7 @@ def _xy_indices(ctx: _Ctx, key: str) -> tuple[int, int]:
 
 
 def _load(ctx: _Ctx, value: Any, key: str) -> Load:
-    spec = _mapping(ctx, value, key, ("constant", "normal", "tangential"))
+    spec = _mapping(ctx, value, key, LOAD_KEYS)
     constant = np.zeros(ctx.m)
     if "constant" in spec:
         c = spec["constant"]
@@ -441,6 +446,12 @@ SEGMENT_KEYS = {
     "arc": ("center", "angle_deg", "from", "profile", "duration", "speed", "v0", "v1", "load"),
     "dwell": ("duration", "from", "load"),
 }
+#: The keys each segment kind requires, with what they give.
+SEGMENT_REQUIRED = {
+    "line": {"to": "the end pose"},
+    "arc": {"center": "{x: …, y: …} in m", "angle_deg": "signed sweep in deg (360 = full circle)"},
+    "dwell": {"duration": "s"},
+}
 
 
 def _segment(
@@ -454,6 +465,9 @@ def _segment(
         raise ctx.fail(f"{key0}.{kind}", "unknown segment kind; valid: line, arc, dwell")
     key = f"{key0}.{kind}"
     spec = _mapping(ctx, spec, key, SEGMENT_KEYS[kind])
+    for req, what in SEGMENT_REQUIRED[kind].items():
+        if req not in spec:
+            raise ctx.fail(f"{key}.{req}", f"required: {what}")
     if "from" in spec:
         given = _pose(ctx, spec["from"], f"{key}.from", pose)
         gap = float(np.max(np.abs(given - pose)))
@@ -466,16 +480,12 @@ def _segment(
     load = _load(ctx, spec["load"], f"{key}.load") if "load" in spec else default_load
     m = ctx.m
     if kind == "dwell":
-        if "duration" not in spec:
-            raise ctx.fail(f"{key}.duration", "required (s)")
         duration = _positive(ctx, spec, "duration", key)
         assert duration is not None  # given (checked above)
         if load.normal or load.tangential:
             raise ctx.fail(f"{key}.load", "a dwell has no path: only a constant load is defined")
         return Segment("dwell", pose.copy(), duration, 0.0, 0.0, 0.0, load, delta=np.zeros(m))
     if kind == "line":
-        if "to" not in spec:
-            raise ctx.fail(f"{key}.to", "required: the end pose")
         end = _pose(ctx, spec["to"], f"{key}.to", pose)
         delta = end - pose
         lin = ~np.array(ctx.angular)
@@ -504,16 +514,12 @@ def _segment(
         )
     # arc
     ix, iy = _xy_indices(ctx, key)
-    if "center" not in spec:
-        raise ctx.fail(f"{key}.center", "required: {x: …, y: …} in m")
-    c = _mapping(ctx, spec["center"], f"{key}.center", ("x", "y"))
+    c = _mapping(ctx, spec["center"], f"{key}.center", CENTER_KEYS)
     if "x" not in c or "y" not in c:
         raise ctx.fail(f"{key}.center", "needs both x and y (m)")
     center = np.array(
         [_number(ctx, c["x"], f"{key}.center.x"), _number(ctx, c["y"], f"{key}.center.y")]
     )
-    if "angle_deg" not in spec:
-        raise ctx.fail(f"{key}.angle_deg", "required: signed sweep in deg (360 = full circle)")
     sweep = math.radians(_number(ctx, spec["angle_deg"], f"{key}.angle_deg"))
     if sweep == 0:
         raise ctx.fail(f"{key}.angle_deg", "must be non-zero")
@@ -549,6 +555,8 @@ def _angular_flags(coordinates: Sequence[str], angular: Sequence[bool] | None) -
 
 
 TOP_KEYS = ("time_step", "start", "load", "segments", "circle", "pose")
+#: The top-level keys of a timed cycle, each required (and refused with a circle).
+TIMED_KEYS = ("time_step", "start", "segments")
 
 
 def parse_cycle(
@@ -574,13 +582,13 @@ def parse_cycle(
     top = _mapping(ctx, data, "", TOP_KEYS)
     default_load = _load(ctx, top["load"], "load") if "load" in top else Load(np.zeros(ctx.m))
     if "circle" in top:
-        for bad in ("time_step", "start", "segments"):
+        for bad in TIMED_KEYS:
             if bad in top:
                 raise ctx.fail(bad, "not used with circle (a quasi-static cycle)")
         return _parse_circle(ctx, top, default_load)
     if "pose" in top:
         raise ctx.fail("pose", "only used with circle")
-    for req in ("time_step", "start", "segments"):
+    for req in TIMED_KEYS:
         if req not in top:
             raise ctx.fail(req, "required (or give a quasi-static circle)")
     time_step = _number(ctx, top["time_step"], "time_step")
@@ -617,12 +625,12 @@ def parse_cycle(
 
 def _parse_circle(ctx: _Ctx, top: Mapping[str, Any], load: Load) -> CycleDescription:
     key = "circle"
-    spec = _mapping(ctx, top["circle"], key, ("center", "radius", "points", "start_angle_deg"))
+    spec = _mapping(ctx, top["circle"], key, CIRCLE_KEYS)
     ix, iy = _xy_indices(ctx, key)
-    for req in ("center", "radius", "points"):
+    for req in CIRCLE_REQUIRED:
         if req not in spec:
             raise ctx.fail(f"{key}.{req}", "required")
-    c = _mapping(ctx, spec["center"], f"{key}.center", ("x", "y"))
+    c = _mapping(ctx, spec["center"], f"{key}.center", CENTER_KEYS)
     if "x" not in c or "y" not in c:
         raise ctx.fail(f"{key}.center", "needs both x and y (m)")
     center = np.array(

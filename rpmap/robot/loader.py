@@ -48,6 +48,16 @@ MAX_AXIS_POINTS = 100_000
 
 DRIVE_DEFAULTS = {"T_min": 1e-6, "T_max": math.inf, "k_phi": 0.0, "gear_ratio": 1.0}
 
+#: The keys of the mappings the loader reads itself (the legs' are in :mod:`rpmap.robot.legs`),
+#: and those a file must give.
+TOP_KEYS = frozenset({"name", "description", "platform", "drives", "legs", "workspace"})
+TOP_REQUIRED = frozenset({"platform", "legs", "workspace"})
+PLATFORM_KEYS = frozenset({"kind", "mass", "com", "inertia"})
+PLATFORM_REQUIRED = frozenset({"kind"})
+LEG_REQUIRED = frozenset({"kind", "base"})
+LINK_KEYS = frozenset({"mass", "inertia"})
+LINK_REQUIRED = frozenset({"mass"})
+
 
 def load_robot(path: str | Path) -> Robot:
     """Read and validate a robot file; raises :class:`RobotFileError` naming file, key and value."""
@@ -63,10 +73,7 @@ def load_robot_text(text: str, source: str = "<robot text>") -> Robot:
 
 def parse_robot(data: object, text: str, source: str) -> Robot:
     root = Node(data, source)
-    top = root.mapping(
-        {"name", "description", "platform", "drives", "legs", "workspace"},
-        required={"platform", "legs", "workspace"},
-    )
+    top = root.mapping(TOP_KEYS, required=TOP_REQUIRED)
     name = top["name"].string() if "name" in top else Path(source).stem
     if "description" in top:
         top["description"].string()
@@ -93,7 +100,7 @@ def parse_robot(data: object, text: str, source: str) -> Robot:
 
 
 def _platform(node: Node) -> tuple[PlatformKind, PlatformBody]:
-    fields = node.mapping({"kind", "mass", "com", "inertia"}, required={"kind"})
+    fields = node.mapping(PLATFORM_KEYS, required=PLATFORM_REQUIRED)
     kind = PLATFORM_KINDS[fields["kind"].string(tuple(PLATFORM_KINDS))]
     mass = fields["mass"].number("kg", nonnegative=True) if "mass" in fields else 0.0
     com = fields["com"].vector(kind.dim, "m") if "com" in fields else np.zeros(kind.dim)
@@ -138,9 +145,9 @@ def _drive_values(fields: dict[str, Node], defaults: dict[str, float]) -> dict[s
 def _leg(node: Node, kind: PlatformKind, defaults: dict[str, float]):
     """One leg: the keys every leg has here, the kind's own keys by the kind's ``from_yaml``."""
     any_kind_keys = set(COMMON_LEG_KEYS).union(*(cls.yaml_keys for cls in LEG_KINDS.values()))
-    raw = node.mapping(any_kind_keys, required={"kind", "base"})
+    raw = node.mapping(any_kind_keys, required=LEG_REQUIRED)
     cls = LEG_KINDS[raw["kind"].string(tuple(LEG_KINDS))]
-    fields = node.mapping(set(COMMON_LEG_KEYS | cls.yaml_keys), required={"kind", "base"})
+    fields = node.mapping(set(COMMON_LEG_KEYS | cls.yaml_keys), required=LEG_REQUIRED)
     drives = dict(defaults)
     drives.update(_drive_values(fields, defaults))
     if drives["T_max"] <= drives["T_min"]:
@@ -163,7 +170,7 @@ def _leg(node: Node, kind: PlatformKind, defaults: dict[str, float]):
 def _links(node: Node, names: tuple[str, ...]) -> dict[str, LinkBody]:
     out = {}
     for name, sub in node.mapping(set(names)).items():
-        f = sub.mapping({"mass", "inertia"}, required={"mass"})
+        f = sub.mapping(LINK_KEYS, required=LINK_REQUIRED)
         out[name] = LinkBody(
             mass=f["mass"].number("kg", nonnegative=True),
             inertia=f["inertia"].number("kg m^2", nonnegative=True) if "inertia" in f else 0.0,
@@ -172,7 +179,7 @@ def _links(node: Node, names: tuple[str, ...]) -> dict[str, LinkBody]:
 
 
 def _workspace(node: Node, kind: PlatformKind) -> tuple[GridAxis, ...]:
-    names = [f"{c}_deg" if a else c for c, a in zip(kind.coordinates, kind.angular)]
+    names = kind.file_coordinates
     fields = node.mapping(set(names), required=set(names))
     axes = []
     for name, coord, angular in zip(names, kind.coordinates, kind.angular):

@@ -38,6 +38,11 @@ class PlatformKind:
     def has_orientation(self) -> bool:
         return any(self.angular)
 
+    @property
+    def file_coordinates(self) -> tuple[str, ...]:
+        """The coordinates as files name them (the ``workspace`` keys): angles carry ``_deg``."""
+        return tuple(f"{c}_deg" if a else c for c, a in zip(self.coordinates, self.angular))
+
 
 PLATFORM_KINDS: dict[str, PlatformKind] = {
     "point2d": PlatformKind("point2d", ("x", "y"), (False, False), 2),

@@ -1,7 +1,9 @@
 """Reading a YAML mapping key by key, with errors that name the file, the key path and the value.
 
 The checks are explicit functions rather than a schema library: the messages are the product
-(``robots/crosshead.yaml: legs[2].l1: must be > 0 m, got -0.1``).
+(``robots/crosshead.yaml: legs[2].l1: must be > 0 m, got -0.1``). Beside each check stands the
+JSON Schema of what it accepts (:func:`number_schema` for :meth:`Node.number`, ...), from which
+:mod:`rpmap.robot.json_schema` and :mod:`rpmap.forces.cycle_schema` assemble the files' schemas.
 """
 
 from __future__ import annotations
@@ -15,12 +17,16 @@ import numpy as np
 
 from rpmap.errors import RobotFileError
 from rpmap.inputfile import (
+    EXPONENT_FLOAT_PATTERN,
     MAX_YAML_BYTES,
     describe_value,
     exponent_number,
     parse_yaml_text,
     read_yaml_file,
 )
+
+#: Largest magnitude :meth:`Node.number` accepts (infinity aside): beyond it lies a unit error.
+MAX_MAGNITUDE = 1e12
 
 
 def read_yaml(path: str | Path, text: str | None = None) -> tuple[Any, str]:
@@ -105,7 +111,7 @@ class Node:
         value = float(value)
         if math.isnan(value) or (math.isinf(value) and not allow_inf):
             raise self.error(f"must be a finite number{_unit(unit)}, got {value}")
-        if abs(value) > 1e12 and not math.isinf(value):
+        if abs(value) > MAX_MAGNITUDE and not math.isinf(value):
             raise self.error(f"is implausibly large{_unit(unit)}: {value:g}")
         if positive and not value > 0:
             raise self.error(f"must be > 0{_unit(unit)}, got {value:g}")
@@ -135,3 +141,120 @@ class Node:
 
 def _unit(unit: str) -> str:
     return f" (in {unit})" if unit else ""
+
+
+# -- the JSON Schema of each check ----------------------------------------------------------------
+# A schema a check accepts: every value the check accepts is valid (an editor never flags a good
+# file); values the check refuses for reasons JSON Schema cannot state (NaN, infinity, an integer
+# written 1.0) may be valid. The schemas are draft 2020-12 written with the keywords draft 7 reads
+# alike, for the editors' YAML language server implements draft 7: no ``unevaluated*``, and
+# ``prefixItems`` (which draft 7 ignores) only beside ``minItems``/``maxItems``.
+
+#: The schema of the strings ``1e-2`` that YAML 1.1 reads as text and
+#: :func:`rpmap.inputfile.exponent_number` as numbers.
+NUMBER_STRING = {
+    "type": "string",
+    "pattern": rf"^\s*{EXPONENT_FLOAT_PATTERN}\s*$",
+    "description": "a number in exponent notation without a dot (YAML 1.1 reads it as text)",
+}
+
+
+def describe_key(unit: str = "", bound: str = "", note: str = "") -> str:
+    """A key's description from its unit, bound and note (each may be empty): ``"m, > 0: crank"``,
+    ``"m, base frame: the drive's base point"``."""
+    head = ", ".join(part for part in (unit, bound) if part)
+    if not (head and note):
+        return head or note
+    return f"{head}: {note}" if bound else f"{head}, {note}"
+
+
+def _number_name(positive: bool, nonnegative: bool, allow_inf: bool) -> str:
+    sign = "positive_" if positive else "nonnegative_" if nonnegative else ""
+    return f"{sign}number{'_or_inf' if allow_inf else ''}"
+
+
+def number_definitions(maximum: float = MAX_MAGNITUDE) -> dict[str, dict[str, Any]]:
+    """The ``$defs`` :func:`number_schema` refers to, for a check bounding magnitudes by
+    ``maximum`` (infinity aside): every combination of its bounds, and ``exponent_number``."""
+    defs: dict[str, dict[str, Any]] = {"exponent_number": NUMBER_STRING}
+    for allow_inf in (False, True):
+        for positive, nonnegative in ((False, False), (True, False), (False, True)):
+            number: dict[str, Any] = {"type": "number"}
+            if positive:
+                number["exclusiveMinimum"] = 0
+            elif nonnegative:
+                number["minimum"] = 0
+            elif not allow_inf:
+                number["minimum"] = -maximum
+            if not allow_inf:
+                number["maximum"] = maximum
+            defs[_number_name(positive, nonnegative, allow_inf)] = {
+                "anyOf": [number, {"$ref": "#/$defs/exponent_number"}]
+            }
+    return defs
+
+
+def number_schema(
+    unit: str = "",
+    note: str = "",
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    allow_inf: bool = False,
+) -> dict[str, Any]:
+    """What :meth:`Node.number` with these arguments accepts, described by ``unit`` and ``note``
+    (a reference into :func:`number_definitions`)."""
+    ref = {"$ref": f"#/$defs/{_number_name(positive, nonnegative, allow_inf)}"}
+    description = describe_key(unit, "> 0" if positive else "≥ 0" if nonnegative else "", note)
+    return {**ref, "description": description} if description else ref
+
+
+def integer_schema(
+    note: str = "", *, minimum: int | None = None, maximum: int | None = None
+) -> dict[str, Any]:
+    """What :meth:`Node.integer` accepts (JSON Schema also takes 1.0 for an integer)."""
+    schema: dict[str, Any] = {"type": "integer"}
+    if minimum is not None:
+        schema["minimum"] = minimum
+    if maximum is not None:
+        schema["maximum"] = maximum
+    if note:
+        schema["description"] = note
+    return schema
+
+
+def vector_schema(length: int | None, unit: str = "", note: str = "") -> dict[str, Any]:
+    """What :meth:`Node.vector` accepts: ``length`` numbers (None: any length, for a schema that
+    states it where the platform is known)."""
+    schema: dict[str, Any] = {"type": "array", "items": number_schema()}
+    if length is not None:
+        schema["minItems"] = schema["maxItems"] = length
+    description = describe_key(unit, "", note)
+    if description:
+        schema["description"] = description
+    return schema
+
+
+def string_schema(note: str = "", choices: tuple[str, ...] | None = None) -> dict[str, Any]:
+    """What :meth:`Node.string` accepts."""
+    schema: dict[str, Any] = {"type": "string"}
+    if choices is not None:
+        schema["enum"] = list(choices)
+    if note:
+        schema["description"] = note
+    return schema
+
+
+def mapping_schema(
+    properties: Mapping[str, dict[str, Any]],
+    required: Set[str] = frozenset(),
+    note: str = "",
+) -> dict[str, Any]:
+    """What :meth:`Node.mapping` accepts: the keys of ``properties``, those of ``required`` given."""
+    schema: dict[str, Any] = {"type": "object", "properties": dict(properties)}
+    if required:
+        schema["required"] = sorted(required)
+    schema["additionalProperties"] = False
+    if note:
+        schema["description"] = note
+    return schema

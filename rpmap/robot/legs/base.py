@@ -13,10 +13,13 @@ Interface of a kind (a frozen dataclass subclass of :class:`Leg`, registered wit
 the number of platform coordinates:
 
 - class attributes ``kind`` (the YAML name), ``yaml_keys`` (its own keys besides
-  :data:`COMMON_LEG_KEYS`), ``drive_unit`` / ``force_unit`` (of φ and of the drive force T),
-  ``link_names`` (the links a file may give a mass to), ``link_joints`` (for each link, the one
-  joint of :meth:`Leg.joints` it translates with, or the two it spans as a slender link);
+  :data:`COMMON_LEG_KEYS`), ``yaml_required`` (those of them a file must give), ``drive_unit``
+  / ``force_unit`` (of φ and of the drive force T), ``link_names`` (the links a file may give a
+  mass to), ``link_joints`` (for each link, the one joint of :meth:`Leg.joints` it translates
+  with, or the two it spans as a slender link);
 - :meth:`Leg.from_yaml` — the kind's keys → the leg, or one-line :class:`RobotFileError`;
+- :meth:`Leg.yaml_schema` — the JSON Schema of each of its keys on a platform kind, or None for a
+  platform kind it refuses (``rpmap robot schema``; the default takes any value everywhere);
 - :meth:`Leg.solve` — φ (P,) and closes (P,) bool from p (P, d);
 - :meth:`Leg.constraint` — the :class:`Constraint` (derivatives of F) at (φ, p);
 - :meth:`Leg.scale` — the length scale of F_φ (m², m, 1) for the singular-leg test;
@@ -40,8 +43,8 @@ import numpy as np
 
 from rpmap._typing import BoolArray, FloatArray
 from rpmap.robot.motion import BodyMotion, DriveMotion, PointMotion
-from rpmap.robot.platform import PlatformKind
-from rpmap.robot.schema import Node
+from rpmap.robot.platform import PLATFORM_KINDS, PlatformKind
+from rpmap.robot.schema import Node, integer_schema, vector_schema
 
 #: A closure with |∂F/∂φ| / (2 · scale) below this is a singular configuration of the leg: rod and
 #: crank aligned (the sine of their angle), rod perpendicular to the guide (the cosine).
@@ -105,6 +108,7 @@ class Leg(ABC):
 
     kind: ClassVar[str] = "leg"
     yaml_keys: ClassVar[frozenset[str]] = frozenset()
+    yaml_required: ClassVar[frozenset[str]] = frozenset()
     drive_unit: ClassVar[str] = ""  # unit of φ
     force_unit: ClassVar[str] = ""  # unit of T
     link_names: ClassVar[tuple[str, ...]] = ()
@@ -143,6 +147,23 @@ class Leg(ABC):
         RobotFileError
             One line naming the key and the value.
         """
+
+    @classmethod
+    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]] | None:
+        """The JSON Schema of each of the kind's own keys (``yaml_keys``) in a leg of a
+        ``platform`` robot, described with units; None when :meth:`from_yaml` refuses the
+        platform kind. The schemas of :mod:`rpmap.robot.schema` (``number_schema``, ...) and
+        :func:`branch_schema`, :func:`stroke_schema` state what their checks accept. This default
+        takes any value of every key, on every platform kind."""
+        return {key: {} for key in sorted(cls.yaml_keys)}
+
+    @classmethod
+    def require_keys(cls, fields: Mapping[str, Node], node: Node) -> None:
+        """Refuse a leg without one of ``yaml_required`` (for :meth:`from_yaml`, after its
+        platform check)."""
+        for key in sorted(cls.yaml_required):
+            if key not in fields:
+                raise node.error(f"missing required key {key} for a {cls.kind} leg")
 
     @abstractmethod
     def solve(self, p: FloatArray) -> tuple[FloatArray, BoolArray]:
@@ -213,6 +234,12 @@ def register_leg_kind(cls: type[Leg]) -> type[Leg]:
         raise ValueError(f"leg kind {cls.kind!r} has a kernel code but no kernel_params")
     if cls.yaml_keys & COMMON_LEG_KEYS:
         raise ValueError(f"leg kind {cls.kind!r} redefines common keys")
+    if not cls.yaml_required <= cls.yaml_keys:
+        raise ValueError(f"leg kind {cls.kind!r}: yaml_required must be among its yaml_keys")
+    for platform in PLATFORM_KINDS.values():
+        schema = cls.yaml_schema(platform)
+        if schema is not None and set(schema) != cls.yaml_keys:
+            raise ValueError(f"leg kind {cls.kind!r}: yaml_schema must give every yaml_key")
     LEG_KINDS[cls.kind] = cls
     return cls
 
@@ -225,9 +252,19 @@ def branch_value(node: Node) -> int:
     return value
 
 
+def branch_schema(note: str) -> dict[str, Any]:
+    """What :func:`branch_value` accepts."""
+    return {**integer_schema(note), "enum": [1, -1]}
+
+
 def stroke_value(node: Node) -> tuple[float, float]:
     """A stroke ``[min, max]`` of a linear drive, m, min < max."""
     lo, hi = node.vector(2, "m")
     if not lo < hi:
         raise node.error(f"must be [min, max] with min < max (in m), got [{lo:g}, {hi:g}]")
     return float(lo), float(hi)
+
+
+def stroke_schema(note: str) -> dict[str, Any]:
+    """What :func:`stroke_value` accepts (min < max is not stated)."""
+    return vector_schema(2, "m", note)

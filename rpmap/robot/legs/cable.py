@@ -17,7 +17,7 @@ from typing import Any
 from rpmap.robot.legs.base import FloatArray, register_leg_kind
 from rpmap.robot.legs.telescopic import TelescopicLeg
 from rpmap.robot.platform import PlatformKind
-from rpmap.robot.schema import Node
+from rpmap.robot.schema import Node, number_schema
 
 
 @register_leg_kind
@@ -56,6 +56,14 @@ class CableLeg(TelescopicLeg):
             **{**common, "fixed_sign": 1},
             EA=fields["EA"].number("N", positive=True) if "EA" in fields else 0.0,
         )
+
+    @classmethod
+    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]] | None:
+        return {
+            "EA": number_schema(
+                "N", "axial stiffness: k_phi = EA / L at length L (optional)", positive=True
+            )
+        }
 
     def drive_stiffness(self, phi: FloatArray) -> FloatArray:
         """EA / L (N/m) at the lengths φ (P,) when EA is given, else k_phi."""

@@ -19,12 +19,13 @@ from rpmap.robot.legs.base import (
     Constraint,
     FloatArray,
     Leg,
+    branch_schema,
     branch_value,
     register_leg_kind,
 )
 from rpmap.robot.motion import BodyMotion, DriveMotion, PointMotion, rod_motion
 from rpmap.robot.platform import PlatformKind
-from rpmap.robot.schema import Node
+from rpmap.robot.schema import Node, number_schema
 
 
 @register_leg_kind
@@ -43,6 +44,7 @@ class RotaryLeg(Leg):
 
     kind = "rotary"
     yaml_keys = frozenset({"l1", "l2", "branch"})
+    yaml_required = frozenset({"l1", "l2"})
     drive_unit = "rad"
     force_unit = "N m"
     link_names = ("crank", "rod")
@@ -61,15 +63,25 @@ class RotaryLeg(Leg):
             raise fields["kind"].error(
                 f"rotary legs are planar; a {platform.name} platform needs slider or telescopic legs"
             )
-        for key in ("l1", "l2"):
-            if key not in fields:
-                raise node.error(f"missing required key {key} (m) for a rotary leg")
+        cls.require_keys(fields, node)
         return cls(
             **common,
             l1=fields["l1"].number("m", positive=True),
             l2=fields["l2"].number("m", positive=True),
             branch=branch_value(fields["branch"]) if "branch" in fields else 1,
         )
+
+    @classmethod
+    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]] | None:
+        if platform.dim != 2:
+            return None
+        return {
+            "l1": number_schema("m", "crank", positive=True),
+            "l2": number_schema("m", "rod", positive=True),
+            "branch": branch_schema(
+                "+1 (default): crank counter-clockwise of the drive → platform line; −1"
+            ),
+        }
 
     def solve(self, p: FloatArray) -> tuple[FloatArray, BoolArray]:
         d = p - self.base

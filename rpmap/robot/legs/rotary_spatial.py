@@ -23,12 +23,13 @@ from rpmap.robot.legs.base import (
     FloatArray,
     Leg,
     LegDrawing,
+    branch_schema,
     branch_value,
     register_leg_kind,
 )
 from rpmap.robot.motion import BodyMotion, DriveMotion, PointMotion, fixed_point, rod_motion
 from rpmap.robot.platform import PlatformKind
-from rpmap.robot.schema import Node
+from rpmap.robot.schema import Node, number_schema, vector_schema
 
 #: A zero direction whose part perpendicular to the axis is shorter than this (relative) is
 #: refused: the crank's plane would be ill-defined.
@@ -57,6 +58,7 @@ class SpatialRotaryLeg(Leg):
 
     kind = "rotary3d"
     yaml_keys = frozenset({"l1", "l2", "branch", "axis", "zero"})
+    yaml_required = frozenset({"l1", "l2", "axis"})
     drive_unit = "rad"
     force_unit = "N m"
     link_names = ("crank", "rod")
@@ -75,9 +77,7 @@ class SpatialRotaryLeg(Leg):
             raise fields["kind"].error(
                 f"rotary3d legs are spatial; a {platform.name} platform needs rotary legs"
             )
-        for key, unit in (("l1", " (m)"), ("l2", " (m)"), ("axis", "")):
-            if key not in fields:
-                raise node.error(f"missing required key {key}{unit} for a rotary3d leg")
+        cls.require_keys(fields, node)
         axis = fields["axis"].vector(3)
         norm = np.linalg.norm(axis)
         if norm == 0:
@@ -102,6 +102,22 @@ class SpatialRotaryLeg(Leg):
             axis=axis,
             zero=perpendicular / size,
         )
+
+    @classmethod
+    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]] | None:
+        if platform.dim != 3:
+            return None
+        return {
+            "l1": number_schema("m", "crank", positive=True),
+            "l2": number_schema("m", "rod", positive=True),
+            "branch": branch_schema("+1 (default) or −1: the assembly branch"),
+            "axis": vector_schema(3, note="the drive axis (normalised), not zero"),
+            "zero": vector_schema(
+                3,
+                note="the crank's direction at φ = 0, its part perpendicular to the axis (default "
+                "the base x axis, y for an axis along x)",
+            ),
+        }
 
     @property
     def v(self) -> FloatArray:

@@ -22,8 +22,10 @@ from rpmap.robot.legs.base import (
     FloatArray,
     Leg,
     LegDrawing,
+    branch_schema,
     branch_value,
     register_leg_kind,
+    stroke_schema,
     stroke_value,
 )
 from rpmap.robot.motion import (
@@ -34,7 +36,7 @@ from rpmap.robot.motion import (
     translating_motion,
 )
 from rpmap.robot.platform import PlatformKind
-from rpmap.robot.schema import Node
+from rpmap.robot.schema import Node, number_schema, vector_schema
 
 
 @register_leg_kind
@@ -54,6 +56,7 @@ class SliderLeg(Leg):
 
     kind = "slider"
     yaml_keys = frozenset({"direction", "length", "branch", "stroke"})
+    yaml_required = frozenset({"direction", "length"})
     drive_unit = "m"
     force_unit = "N"
     link_names = ("slider", "rod")
@@ -68,9 +71,7 @@ class SliderLeg(Leg):
         platform: PlatformKind,
         common: dict[str, Any],
     ) -> SliderLeg:
-        for key in ("direction", "length"):
-            if key not in fields:
-                raise node.error(f"missing required key {key} for a slider leg")
+        cls.require_keys(fields, node)
         direction = fields["direction"].vector(platform.dim)
         norm = np.linalg.norm(direction)
         if norm == 0:
@@ -82,6 +83,17 @@ class SliderLeg(Leg):
             branch=branch_value(fields["branch"]) if "branch" in fields else -1,
             stroke=stroke_value(fields["stroke"]) if "stroke" in fields else (-np.inf, np.inf),
         )
+
+    @classmethod
+    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]] | None:
+        return {
+            "direction": vector_schema(platform.dim, note="guide direction (normalised), not zero"),
+            "length": number_schema("m", "rod", positive=True),
+            "branch": branch_schema(
+                "+1: slider ahead of the platform point's projection on the guide; −1 (default)"
+            ),
+            "stroke": stroke_schema("[min, max] along the guide (optional)"),
+        }
 
     def solve(self, p: FloatArray) -> tuple[FloatArray, BoolArray]:
         d = p - self.base

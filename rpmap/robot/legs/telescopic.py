@@ -21,6 +21,7 @@ from rpmap.robot.legs.base import (
     FloatArray,
     Leg,
     register_leg_kind,
+    stroke_schema,
     stroke_value,
 )
 from rpmap.robot.motion import BodyMotion, DriveMotion, PointMotion, fixed_point, rod_motion
@@ -56,6 +57,10 @@ class TelescopicLeg(Leg):
             **common,
             stroke=stroke_value(fields["stroke"]) if "stroke" in fields else (0.0, np.inf),
         )
+
+    @classmethod
+    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]] | None:
+        return {"stroke": stroke_schema("[min, max] leg length (optional)")}
 
     def solve(self, p: FloatArray) -> tuple[FloatArray, BoolArray]:
         phi = np.linalg.norm(p - self.base, axis=-1)
