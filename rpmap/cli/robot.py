@@ -1,7 +1,9 @@
-"""``rpmap robot check|show|draw``: look at a robot file before using it."""
+"""``rpmap robot check|show|draw|schema``: look at a robot file before using it, and the JSON
+Schema editors check robot and cycle files with."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import click
@@ -9,7 +11,8 @@ import numpy as np
 
 from rpmap.cli.common import echo_json, open_robot, parse_pose, robot_argument
 from rpmap.cli.records import robot_record
-from rpmap.outputfile import check_outputs
+from rpmap.errors import RpmapError
+from rpmap.outputfile import check_outputs, write_bytes
 
 json_option = click.option(
     "--json", "as_json", is_flag=True, help="Print the result as JSON (docs/json.md)."
@@ -87,6 +90,46 @@ def draw(robot_file: str, pose_text: str | None, output: str) -> None:
         pose = np.array([0.5 * (a.values[0] + a.values[-1]) for a in r.workspace])
     path = save_figure(draw_robot(r, pose), output)
     click.echo(f"wrote {path}")
+
+
+@robot.command()
+@click.argument(
+    "robot_file", metavar="[ROBOT.yaml]", required=False, type=click.Path(dir_okay=False)
+)
+@click.option(
+    "--cycle",
+    is_flag=True,
+    help="The schema of the cycle file (rpmap trajectory, simulate) instead: of ROBOT.yaml's "
+    "coordinates when given, else of any robot's.",
+)
+@click.option(
+    "-o", "--output", default="-", show_default=True, help="The schema file; - for stdout."
+)
+def schema(robot_file: str | None, cycle: bool, output: str) -> None:
+    """Print the JSON Schema (draft 2020-12) of the robot file, or of the cycle file.
+
+    Generated from the loaders' own keys and checks. For completion and checks in an editor with
+    the YAML language server: `rpmap robot schema -o robot.schema.json`, then the first line
+    `# yaml-language-server: $schema=./robot.schema.json` in the robot file. Every file the
+    loader accepts is valid; the loader checks more (docs/reference/robot-file.md).
+    """
+    from rpmap.forces.cycle_schema import cycle_schema
+    from rpmap.robot.json_schema import robot_schema
+
+    if robot_file is not None and not cycle:
+        raise RpmapError(f"{robot_file}: a robot file is read only with --cycle (its coordinates)")
+    check_outputs({"ROBOT.yaml": robot_file}, {"-o": output})
+    if cycle:
+        keys = open_robot(robot_file).file_coordinate_names() if robot_file else None
+        document = cycle_schema(keys)
+    else:
+        document = robot_schema()
+    text = json.dumps(document, indent=2, ensure_ascii=False) + "\n"
+    if output == "-":
+        click.echo(text, nl=False)
+        return
+    write_bytes(output, text.encode())
+    click.echo(f"wrote {output}")
 
 
 @robot.group(name="import")
