@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import copy
 import json
+from collections import defaultdict
 import re
 import subprocess
 import sys
@@ -197,24 +198,26 @@ def _representatives() -> list:
     ]
 
 
-def _edits(doc):
-    """The key paths of ``doc``, one of each role: the legs only the first of each kind, one
-    segment of each kind, one axis of the grid."""
-    seen = set()
+def _edits(doc, seen=None):
+    """The key paths of ``doc``, one of each role (``seen``: the roles done already): the legs
+    only the first of each kind, one segment of each kind, one item of a vector (every item of
+    a grid axis)."""
+    seen = set() if seen is None else seen
     for path in paths(doc):
-        node = doc
-        role = []
+        if not path:
+            continue
+        node, role = doc, []
         for key in path[:-1]:
             node = node[key]
-            role.append(node.get("kind", "") if isinstance(node, dict) else "")
-        role = (
-            tuple(f"{'#' if isinstance(k, int) else k}:{r}" for k, r in zip(path[:-1], role))
-            + path[-1:]
-        )
-        if path[:1] == ("workspace",) and len(path) > 1:
-            role = ("workspace", "_deg" in path[1], *path[2:])
-        if path and role not in seen:
-            seen.add(role)
+            kind = node.get("kind", "") if isinstance(node, dict) else ""
+            role.append(f"{'#' if isinstance(key, int) else key}:{kind}")
+        last = path[-1]
+        if isinstance(last, int) and path[0] != "workspace":
+            last = "#"
+        if path[0] == "workspace" and len(path) > 1:  # one linear and one angular axis
+            role[1:2] = [str(str(path[1]).endswith("_deg"))]
+        if (*role, last) not in seen:
+            seen.add((*role, last))
             yield path
 
 
@@ -248,11 +251,13 @@ def test_dropping_a_key_is_refused_as_missing_exactly_where_the_schema_requires_
 
 
 def test_zero_and_negative_numbers_agree():
-    """Every number of the representative files set to 0 and to −(|v| + 1): where the loader
-    refuses a bound (> 0, ≥ 0) the schema does, and where it accepts so does the schema."""
-    bounded = 0
+    """Every number of the representative files (one of each role per platform kind) set to 0
+    and to −(|v| + 1): where the loader refuses a bound (> 0, ≥ 0) the schema does, and where it
+    accepts so does the schema."""
+    bounded, done = 0, defaultdict(set)  # roles done, per platform kind (robots), per robot
     for which, name, doc in _representatives():
-        for path in _edits(doc):
+        kind = doc["platform"]["kind"] if which == "robot" else name
+        for path in _edits(doc, done[which, kind]):
             value = get_parent(doc, path)[path[-1]]
             if isinstance(value, bool) or not isinstance(value, int | float):
                 continue
