@@ -30,3 +30,20 @@ def test_benchmark_script_runs(args, tmp_path):
     assert run.returncode == 0, run.stderr[-2000:]
     rows = [line for line in run.stdout.splitlines() if line.startswith("| ")]
     assert len(rows) >= 4  # a header and a row per case
+
+
+def test_cost_law_benchmark_counts_and_plots(tmp_path):
+    """bench_cost_law.py --quick: the exact operation count runs the kernels' own source and must
+    reproduce the compiled answers; every measured case finds every chamber of its generic
+    arrangement (an independent count); the figure is written."""
+    run = subprocess.run(
+        [sys.executable, str(BENCHMARKS / "bench_cost_law.py"), "--quick", "--plot", "c.png"],
+        capture_output=True, text=True, cwd=tmp_path, check=False, timeout=300,
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "counting run equal to the compiled kernels: yes" in run.stdout
+    cases = [line.split("|") for line in run.stdout.splitlines() if line.startswith("| spatial ")
+             or line.startswith("| point") or line.startswith("| planar ")]
+    assert len(cases) >= 4
+    assert all(cells[-3].strip() == cells[-2].strip() for cells in cases)  # good = chambers
+    assert (tmp_path / "c.png").stat().st_size > 10_000
