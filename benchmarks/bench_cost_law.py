@@ -390,12 +390,23 @@ class Counted:
     __hash__ = None  # type: ignore[assignment]
 
 
+class CountedArray(np.ndarray):
+    """An object array whose float entries are all :class:`Counted`: a float written into it (a
+    literal such as the identity block of a basis) is wrapped, so that the arithmetic later done
+    on it is counted as the compiled code does it."""
+
+    def __setitem__(self, key, value):
+        if isinstance(value, float | int) and not isinstance(value, bool):
+            value = Counted(value)
+        super().__setitem__(key, value)
+
+
 def _counted_array(a) -> np.ndarray:
     out = np.empty(np.shape(a), dtype=object)
     flat = out.reshape(-1)
     for i, x in enumerate(np.asarray(a, dtype=float).reshape(-1)):
         flat[i] = Counted(x)
-    return out
+    return out.view(CountedArray)
 
 
 class _NumpyShim:
@@ -500,8 +511,8 @@ def count_octapod_flops(P: int) -> dict:
     def run(Xp):
         Q = len(Xp)
         reachable = np.empty(Q, dtype=np.bool_)
-        jac = np.empty((Q, n, m), dtype=object)
-        cond = np.empty(Q, dtype=object)
+        jac = _counted_array(np.zeros((Q, n, m)))
+        cond = _counted_array(np.zeros(Q))
         OPS.update(dict.fromkeys(OPS, 0))
         kin(_counted_array(Xp), rc.platform, rc.dim, rc.leg_kind, _counted_array(rc.base),
             _counted_array(rc.anchor), _counted_array(rc.params), _counted_array(rc.scale),
@@ -528,6 +539,28 @@ def count_octapod_flops(P: int) -> dict:
     }
     return {"P": P, "per_pose": per_pose, "same": same_kin and same_null,
             "fallback": int(fallback.sum()), "X": X, "robot": robot}
+
+
+def null_bases_flops(n: int, m: int) -> int:
+    """Flops of ``_kernels.null_bases`` for m > 3 by hand, from its loops: LU with partial pivoting
+    of B (m x m) carried onto the r + m right-hand sides [C, I], the m pivot reciprocals, back
+    substitution of r + m columns, the rank proof (column norms of J⁺ and of B⁻¹), Gram–Schmidt
+    of the r = 2 columns re-orthogonalised once (2 square roots, 2 divisions)."""
+    r = n - m
+    lu = sum(j * (1 + 2 * j + 2 * (r + m)) for j in range(m)) + m
+    return lu + m + (r + m) * m * m + m * (2 * n + 2 * m + 2) + 1 + 14 * n + 4
+
+
+def count_null_bases(n: int, m: int, seed: int = 0) -> float:
+    """Flops of ``_kernels.null_bases`` counted on one random full-rank J⁺ (n, m)."""
+    from rpmap.feasibility import _kernels as nk
+
+    J = _counted_array(np.random.default_rng(seed).normal(size=(1, n, m)))
+    N = _counted_array(np.zeros((1, n, n - m)))
+    proven = np.zeros(1, dtype=np.bool_)
+    OPS.update(dict.fromkeys(OPS, 0))
+    counting(nk.null_bases)(J, 1e-6, N, proven)
+    return flops(OPS)
 
 
 def flops(ops: dict) -> float:
@@ -876,6 +909,9 @@ def main() -> None:
     g = total_f / total_t / 1e9
     print(f"| **J⁺ + test** | | | | | | {total_f:.0f} | | {1e6 * total_t:.3f} | {g:.2f} | "
           f"{100 * g / dgemm_cpu:.1f} % | {100 * g / vector:.1f} % | {100 * g / scalar:.1f} % |")
+    print(f"\nCheck of the counter: the null-space basis alone (`null_bases`, n = 8, m = 6) counts "
+          f"{count_null_bases(8, 6):.0f} flops; by hand from its loops (`null_bases_flops`) "
+          f"{null_bases_flops(8, 6)}.")
     big_n = [r for r in rows if r["method"] == "facets" and r["m"] == 6]
     if big_n:
         r = big_n[-1]
