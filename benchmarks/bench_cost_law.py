@@ -164,7 +164,12 @@ def measure_case(kind: str, n: int, repeat: int, budget: float, quick: bool) -> 
     wall_t, cpu_t = timed(
         lambda: evaluate_chunks(robot, axes, P, [0], engine, bounds, SINGULAR), repeat
     )
+    table = basis = math.nan
+    if n - m >= 3:  # the numpy methods' per-pose terms of the law
+        table = table_seconds(n, min(len(Jt), 256), repeat)
+        basis = basis_seconds(Jt[:256], repeat)
     return {
+        "table_cpu": table, "basis_cpu": basis, "per_pose_cpu": table + basis,
         "kind": kind, "n": n, "m": m, "r": n - m, "P": P, "tested": int(tested.sum()),
         "method": method_of(engine, Jt, bounds),
         "task_wall": wall_t / P, "task_cpu": cpu_t / P,
@@ -217,20 +222,20 @@ def crossover(repeat: int, quick: bool) -> list[dict]:
 
 
 def facet_law_features(n: int, m: int) -> list[float]:
-    """Per-pose operation counts of the facet method (rpmap/feasibility/facets.py), one column per
-    coefficient of the law: [K·[m=2], K·[m=3], K·[m=6], K·n, 2^n], K = C(n, m−1) facet subsets.
-    The per-facet constant A_m depends on m (the normal: a closed form for m ≤ 3, m determinants
-    of order m−1 above; the 2·2^(m−1) marks), so it is one coefficient per m."""
+    """The fitted part of the facet method's law per pose (rpmap/feasibility/facets.py), one
+    column per coefficient: [K·[m=2], K·[m=3], K·[m=6], K·n], K = C(n, m−1) facet subsets. The
+    per-facet constant A_m depends on m (the normal: a closed form for m ≤ 3, m determinants of
+    order m−1 above; the 2·2^(m−1) marks), so it is one coefficient per m."""
     K = comb(n, m - 1)
-    return [K * (m == 2), K * (m == 3), K * (m == 6), K * n, 2.0**n]
+    return [K * (m == 2), K * (m == 3), K * (m == 6), K * n]
 
 
 LAW_TERMS = ["A_2 (per facet, m = 2)", "A_3 (per facet, m = 3)", "A_6 (per facet, m = 6)",
-             "B (per facet and drive)", "D (per table entry, measured)"]
+             "B (per facet and drive)"]
 
 
 def table_seconds(n: int, P: int, repeat: int) -> float:
-    """CPU s per table entry of the per-pose table work of the facet path, measured alone: the
+    """CPU s per pose of the table work of the facet path (the D·2^n term), measured alone: the
     same numpy steps as ``facets.bad_sign_vectors`` (a zeroed (P, 2^n) table),
     ``good_half_facets`` (its canonical half negated), ``NullspaceEngine.test_canonical`` (the
     half copied into its result) and ``test_packed`` (the half and its mirror packed to bits)."""
@@ -241,26 +246,43 @@ def table_seconds(n: int, P: int, repeat: int) -> float:
         half[np.arange(P)] = ~bad[:, : 2 ** (n - 1)]
         np.packbits(np.concatenate([half, half[:, ::-1]], axis=1), axis=-1, bitorder="little")
 
-    return timed(steps, repeat)[1] / (P * 2**n)
+    return timed(steps, repeat)[1] / P
 
 
-def fit_law(rows: list[dict], D: float, key: str = "engine_cpu") -> np.ndarray:
-    """Coefficients (s) of the law with the table term D (s per entry) given: A_m and B by
-    non-negative least squares on relative errors."""
+def basis_seconds(J: np.ndarray, repeat: int) -> float:
+    """CPU s per pose of the per-pose linear algebra before the facets (the S(n, m) term),
+    measured alone: ``NullspaceEngine.test_canonical``'s unit rows and SVD for the null-space basis
+    N, and ``_orthogonal_complement``'s complete QR for the generators."""
+    from rpmap.feasibility.base import normalised_equality_rows
+    from rpmap.feasibility.nullspace import _orthogonal_complement, null_space_bases
+
+    m = J.shape[2]
+
+    def steps() -> None:
+        U, _ = null_space_bases(np.swapaxes(normalised_equality_rows(J), 1, 2))
+        _orthogonal_complement(U[:, :, m:])
+
+    return timed(steps, repeat)[1] / len(J)
+
+
+def fit_law(rows: list[dict], key: str = "engine_cpu") -> np.ndarray:
+    """Coefficients (s) of the fitted part, A_m and B: non-negative least squares on relative
+    error, after the measured per-pose terms (table, basis) are taken off."""
     from scipy.optimize import nnls
 
     F = np.array([facet_law_features(r["n"], r["m"]) for r in rows], dtype=float)
     t = np.array([r[key] for r in rows])
-    rest = t - D * F[:, -1]
-    used = F[:, :-1].any(axis=0)
+    rest = t - np.array([r["per_pose_cpu"] for r in rows])
+    used = F.any(axis=0)
     coef = np.zeros(F.shape[1])
-    coef[-1] = D
-    coef[:-1][used], _ = nnls(F[:, :-1][:, used] / t[:, None], rest / t)
+    coef[used], _ = nnls(F[:, used] / t[:, None], rest / t)
     return coef
 
 
-def predict(coef: np.ndarray, n: int, m: int) -> float:
-    return float(np.dot(facet_law_features(n, m), coef))
+def predict(coef: np.ndarray, row: dict) -> float:
+    """The law's time per pose for a measured case: the fitted facet part plus its measured
+    per-pose terms."""
+    return float(np.dot(facet_law_features(row["n"], row["m"]), coef)) + row["per_pose_cpu"]
 
 
 def normals_share(n: int, m: int, P: int, repeat: int) -> tuple[float, float]:
@@ -710,10 +732,9 @@ def draw(n_rows: list[dict], m_rows: list[dict], coef: np.ndarray, path: Path) -
                          ms=7, label=f"engine: {method}")
     ax1.semilogy([r["n"] for r in n_rows], [1e6 * r["task_cpu"] for r in n_rows], "k.",
                  label="map task (kinematics included)")
-    ns = np.arange(min(r["n"] for r in n_rows if r["method"] == "facets"),
-                   max(r["n"] for r in n_rows) + 1)
-    ax1.semilogy(ns, [1e6 * predict(coef, int(k), 6) for k in ns], "C2--",
-                 label="law C(n,5)·(A₆ + B·n) + D·2ⁿ")
+    law_rows = [r for r in n_rows if r["method"] == "facets"]
+    ax1.semilogy([r["n"] for r in law_rows], [1e6 * predict(coef, r) for r in law_rows], "C2--",
+                 label="law C(n,5)·(A₆ + B·n) + D·2ⁿ + S")
     ax1.set_xlabel("drives n (m = 6, r = n − 6)")
     ax1.set_ylabel("CPU µs per pose (all 2ⁿ sign vectors)")
     ax1.set_title("against n: spatial, 6 DOF")
@@ -723,8 +744,7 @@ def draw(n_rows: list[dict], m_rows: list[dict], coef: np.ndarray, path: Path) -
         rows = sorted((r for r in m_rows if r["r"] == r_fixed), key=lambda r: (r["m"], r["kind"]))
         ax2.semilogy([r["m"] for r in rows], [1e6 * r["engine_cpu"] for r in rows], "o",
                      color=f"C{i}", label=f"r = {r_fixed} measured")
-        ms = sorted({r["m"] for r in rows})
-        ax2.semilogy(ms, [1e6 * predict(coef, mm + r_fixed, mm) for mm in ms],
+        ax2.semilogy([r["m"] for r in rows], [1e6 * predict(coef, r) for r in rows],
                      "--", color=f"C{i}", label=f"r = {r_fixed} law")
     ax2.set_xticks([2, 3, 6])
     ax2.set_xlabel("platform coordinates m (n = m + r; m = 3: planar and point3d)")
@@ -803,31 +823,36 @@ def main() -> None:
               f"{fmt_us(r['kin_cpu'])} | {1e9 * r['engine_cpu'] / 2 ** r['n']:.3g} | "
               f"{r['good']:.0f} | {r['chambers']} |")
     facet_rows = [r for r in rows if r["method"] == "facets"]
-    D = table_seconds(10 if quick else 14, 64 if quick else 256, repeat)
-    coef = fit_law(facet_rows, D)
+    coef = fit_law(facet_rows)
     t = np.array([r["engine_cpu"] for r in facet_rows])
-    pred = np.array([predict(coef, r["n"], r["m"]) for r in facet_rows])
+    pred = np.array([predict(coef, r) for r in facet_rows])
     rel = pred / t - 1
     worst = facet_rows[int(np.argmax(np.abs(rel)))]
-    print("\nLaw of the facet method, t = C(n, m−1)·(A_m + B·n) + D·2^n per pose: D measured "
-          "alone (`table_seconds`: the table's numpy steps), A_m and B fitted (non-negative least "
-          f"squares on relative error) to the {len(facet_rows)} facet-method engine times (CPU) "
-          "above:\n")
-    print("| term | coefficient | share of t at the largest spatial n |")
-    print("|---|---|---|")
-    n_big = max(r["n"] for r in facet_rows if r["m"] == 6)
-    big = np.array(facet_law_features(n_big, 6)) * coef
-    for name, c, part in zip(LAW_TERMS, coef, big, strict=True):
-        print(f"| {name} | {1e9 * c:.4g} ns | {100 * part / big.sum():.0f} % |")
+    print("\nLaw of the facet method per pose, t = C(n, m−1)·(A_m + B·n) + D·2^n + S(n, m): the "
+          "table term D·2^n (`table_seconds`) and the basis term S (`basis_seconds`: SVD and QR) "
+          "measured alone per case; A_m and B fitted (non-negative least squares on relative "
+          f"error) to the {len(facet_rows)} facet-method engine times (CPU µs per pose):\n")
+    print("| robot | n | m | facets C(n, m−1) | measured | D·2^n | S | C(n, m−1)·(A_m + B·n) | law | "
+          "error |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for r, p_, e in zip(facet_rows, pred, rel, strict=True):
+        print(f"| {r['kind']} | {r['n']} | {r['m']} | {comb(r['n'], r['m'] - 1)} | "
+              f"{fmt_us(r['engine_cpu'])} | {fmt_us(r['table_cpu'])} | {fmt_us(r['basis_cpu'])} | "
+              f"{fmt_us(p_ - r['per_pose_cpu'])} | {fmt_us(p_)} | {100 * e:+.1f} % |")
+    print("\n| coefficient | fitted |")
+    print("|---|---|")
+    for name, c in zip(LAW_TERMS, coef, strict=True):
+        print(f"| {name} | {1e9 * c:.4g} ns |")
     print(f"\nFit: median |error| {100 * np.median(np.abs(rel)):.1f} %, largest "
           f"{100 * np.max(np.abs(rel)):.1f} % ({worst['kind']} n = {worst['n']}).")
+    n_big = max(r["n"] for r in facet_rows if r["m"] == 6)
     held = [r for r in facet_rows if r["m"] == 6 and r["n"] >= n_big - 1]
     rest = [r for r in facet_rows if r not in held]
     if len(rest) >= 5 and held:
-        c2 = fit_law(rest, D)
+        c2 = fit_law(rest)
         errs = ", ".join(
-            f"n = {r['n']}: predicted {1e3 * predict(c2, r['n'], 6):.2f} ms, measured "
-            f"{1e3 * r['engine_cpu']:.2f} ms ({100 * (predict(c2, r['n'], 6) / r['engine_cpu'] - 1):+.1f} %)"
+            f"n = {r['n']}: predicted {1e3 * predict(c2, r):.2f} ms, measured "
+            f"{1e3 * r['engine_cpu']:.2f} ms ({100 * (predict(c2, r) / r['engine_cpu'] - 1):+.1f} %)"
             for r in held)
         print(f"Hold-out: fitted without spatial n ≥ {n_big - 1}, the law predicts {errs}.")
     six = [r for r in facet_rows if r["m"] == 6]
