@@ -109,12 +109,13 @@ def chambers(n: int, r: int) -> int:
 MIN_TOTAL_S = 0.3
 
 
-def timed(fn, repeat: int) -> tuple[float, float]:
+def timed(fn, repeat: int, spread: float = 1.0) -> tuple[float, float]:
     """(min wall, min CPU) seconds of ``fn()`` over at least ``repeat`` calls (more while the
-    total is below ``MIN_TOTAL_S``, up to 50)."""
+    total is below ``spread`` × ``MIN_TOTAL_S``, up to 50 calls; a longer spread lets a short
+    measurement outlast a burst of load from other processes)."""
     walls, cpus = [], []
     total = 0.0
-    while len(walls) < repeat or (total < MIN_TOTAL_S and len(walls) < 50):
+    while len(walls) < repeat or (total < spread * MIN_TOTAL_S and len(walls) < 50):
         c0, w0 = time.process_time(), time.perf_counter()
         fn()
         w, c = time.perf_counter() - w0, time.process_time() - c0
@@ -246,7 +247,7 @@ def table_seconds(n: int, P: int, repeat: int) -> float:
         half[np.arange(P)] = ~bad[:, : 2 ** (n - 1)]
         np.packbits(np.concatenate([half, half[:, ::-1]], axis=1), axis=-1, bitorder="little")
 
-    return timed(steps, repeat)[1] / P
+    return timed(steps, repeat, spread=4.0)[1] / P
 
 
 def basis_seconds(J: np.ndarray, repeat: int) -> float:
@@ -262,7 +263,7 @@ def basis_seconds(J: np.ndarray, repeat: int) -> float:
         U, _ = null_space_bases(np.swapaxes(normalised_equality_rows(J), 1, 2))
         _orthogonal_complement(U[:, :, m:])
 
-    return timed(steps, repeat)[1] / len(J)
+    return timed(steps, repeat, spread=4.0)[1] / len(J)
 
 
 def fit_law(rows: list[dict], key: str = "engine_cpu") -> np.ndarray:
