@@ -42,8 +42,8 @@ def test_cost_law_benchmark_counts_and_plots(tmp_path):
     )
     assert run.returncode == 0, run.stderr[-2000:]
     assert "counting run equal to the compiled kernels: yes" in run.stdout
-    cases = [line.split("|") for line in run.stdout.splitlines() if line.startswith("| spatial ")
-             or line.startswith("| point") or line.startswith("| planar ")]
+    table = run.stdout[run.stdout.index("## cost law"):run.stdout.index("Law of the facet")]
+    cases = [line.split("|") for line in table.splitlines()[4:] if line.startswith("| ")]
     assert len(cases) >= 4
     assert all(cells[-3].strip() == cells[-2].strip() for cells in cases)  # good = chambers
     assert (tmp_path / "c.png").stat().st_size > 10_000
