@@ -1,7 +1,6 @@
 """Cost law of the anti-backlash test against n and m, and the fraction of the core's peak it reaches.
 
-    python benchmarks/bench_cost_law.py                        # everything (~6 min on 2 cores)
-    python benchmarks/bench_cost_law.py --plot benchmarks/cost_law.png
+    python benchmarks/bench_cost_law.py --plot benchmarks/cost_law.png   # ~8-15 min on 2 cores
     python benchmarks/bench_cost_law.py --quick --plot /tmp/c.png   # smoke test (seconds)
 
 Prints Markdown (benchmarks/RESULTS.md, sections "Cost law" and "Fraction of peak") and draws
@@ -19,20 +18,25 @@ machine) beside wall time.
 *The law* (read from rpmap/feasibility/facets.py, see :func:`facet_law_features`): per pose the
 facet method visits K = C(n, m−1) subsets; per subset it builds one facet normal (m determinants
 of order m−1 for m ≥ 4, a closed form for m ≤ 3), projects the n generators on it (a = J c), and
-marks 2·2^(m−1) bad sign vectors; per pose it clears and packs a table of 2^n entries. So
+marks 2·2^(m−1) bad sign vectors; per pose it takes an SVD and a QR for the bases and clears and
+packs a table of 2^n entries. So
 
-    t(n, m) = C(n, m−1) · (A_m + B·n + C·2^m) + D·2^n,
+    t(n, m) = C(n, m−1) · (A_m + B·n) + D·2^n + S(n, m),
 
-fitted by least squares on relative errors, and checked by how far each measurement lies from it.
+with D·2^n and S measured alone per case (:func:`table_seconds`, :func:`basis_seconds`), A_m and
+B fitted by least squares on relative errors; checked by how far each measurement lies from it
+and by predicting the two largest n from a fit without them.
 
 *The limit.* The floating-point operations of the compiled octapod path (the kinematics kernel:
 J⁺ and its conditioning; the nullspace kernel: the null-space basis and the chamber test) are
 counted exactly, by running the kernels' Python source (numba's ``py_func``) on numbers that count
-every +, −, ×, ÷ and √ (:class:`Counted`); the same run must reproduce the compiled kernels'
-answers bit for bit. Divided by the measured time per pose, that is the GFLOP/s reached, reported
+every +, −, ×, ÷, √ and sin/cos/asin (:class:`Counted`); the same run must reproduce the compiled
+kernels' answers bit for bit, and its count of the null-space basis must equal the count by hand
+(:func:`null_bases_flops`). Divided by the measured time per pose, that is the GFLOP/s reached, reported
 against a single-thread DGEMM (numpy ``@``, OpenBLAS, in a child process with one thread and
 OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE unset) and against the core's theoretical peak from
-``lscpu`` (FMA units × SIMD width × clock).
+``lscpu`` (FMA units × SIMD width × clock, at the nominal clock and at the clock measured by a
+chain of dependent additions).
 """
 
 from __future__ import annotations
