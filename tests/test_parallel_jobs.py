@@ -1,24 +1,14 @@
 """The chunk runner's parallel paths: one BLAS thread per task wherever it runs, a one-task job in
-this process, capacity margins compressed in the workers stored byte for byte as HDF5 would
-store them, and a stiffness study in chunks equal to the study of all poses at once."""
+this process, and a stiffness study in chunks equal to the study of all poses at once."""
 
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass, fields
 
-import h5py
 import numpy as np
 import pytest
 
-from rpmap.io.base import add_dimension, add_pose_dimension
-from rpmap.io.capacity import (
-    create_capacity_group,
-    margin_chunk_rows,
-    pack_margin,
-    unpack_margin,
-    write_capacity_rows,
-)
 from rpmap.jobs.runner import run_chunks
 from rpmap.jobs.stiffness import study_stiffness
 from rpmap.robot import load_robot
@@ -75,60 +65,6 @@ def test_tasks_compute_with_one_blas_thread(n_jobs):
 def test_a_job_of_one_task_runs_in_this_process():
     results = _run(1, 2)
     assert results[0][1] == os.getpid()
-
-
-def _stored_chunks(path):
-    with h5py.File(path, "r") as f:
-        d = f["capacity/margin"]
-        rows = d.chunks[0]
-        raw = [d.id.read_direct_chunk((r, 0)) for r in range(0, d.shape[0], rows)]
-        return raw, d[()]
-
-
-@pytest.mark.parametrize("n_poses, n_signs", [(2500, 256), (20000, 16)])
-def test_packed_margins_are_stored_as_hdf5_stores_them(tmp_path, n_poses, n_signs):
-    rng = np.random.default_rng(1)
-    margin = rng.normal(size=(n_poses, n_signs)).astype(np.float32)
-    margin[rng.random(margin.shape) < 0.1] = np.nan
-    rows = margin_chunk_rows(n_poses, n_signs)
-    assert n_poses % rows  # the grid ends inside a chunk (padded to a whole one)
-    attrs = {"unit": "N", "weights": np.ones(2), "load": {}}
-    paths = {}
-    for how in ("h5py", "packed"):
-        paths[how] = tmp_path / f"{how}.h5"
-        with h5py.File(paths[how], "w") as f:
-            add_pose_dimension(f, n_poses)
-            add_dimension(f, "sign", n_signs, "sign vector")
-            create_capacity_group(f, n_poses, n_signs, attrs)
-            for start in range(0, n_poses, rows):
-                part = margin[start : start + rows]
-                chunk = {"margin": part, "best_sign": np.zeros(len(part), np.int32),
-                         "best_margin": np.zeros(len(part), np.float32)}  # fmt: skip
-                packed = pack_margin(part, start, n_poses) if how == "packed" else None
-                if packed is not None:
-                    del chunk["margin"]
-                write_capacity_rows(f, start, chunk, packed)
-    raw_h5py, values_h5py = _stored_chunks(paths["h5py"])
-    raw_packed, values_packed = _stored_chunks(paths["packed"])
-    assert raw_packed == raw_h5py  # the same bytes on disk, the last chunk too
-    assert np.array_equal(values_packed, margin, equal_nan=True)
-    assert np.array_equal(values_h5py, margin, equal_nan=True)
-
-
-def test_packed_margins_fall_back_to_arrays_where_chunks_do_not_line_up(tmp_path):
-    rng = np.random.default_rng(2)
-    margin = rng.normal(size=(300, 256)).astype(np.float32)
-    assert pack_margin(margin[10:20], 10, 300) is None  # not whole chunks
-    packed = pack_margin(margin, 0, 300)
-    assert np.array_equal(unpack_margin(packed, 256)[:300], margin)
-    with h5py.File(tmp_path / "other.h5", "w") as f:  # a file chunked otherwise (older rpmap)
-        d = f.create_dataset("capacity/margin", shape=(300, 256), dtype=np.float32,
-                             chunks=(100, 256), compression="gzip")  # fmt: skip
-        f.create_dataset("capacity/best_sign", shape=(300,), dtype=np.int32)
-        f.create_dataset("capacity/best_margin", shape=(300,), dtype=np.float32)
-        chunk = {"best_sign": np.zeros(300, np.int32), "best_margin": np.zeros(300, np.float32)}
-        write_capacity_rows(f, 0, chunk, packed)
-        assert np.array_equal(d[()], margin)
 
 
 def _same(a, b):

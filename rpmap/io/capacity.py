@@ -25,18 +25,19 @@ Layout (P poses of the grid, C order; S = 2**n sign vectors; index rule of :mod:
 Every dataset has a ``unit`` ("1" for masks, sign tables and indices), and the netCDF model of
 :mod:`rpmap.io.base`: root coordinate variables ``/<axis>``, ``/sign``, ``/drive`` and the root
 dimension ``/pose``; poses/* (*grid), signs/matrix (sign, drive), signs/strings (sign),
-capacity/margin (pose, sign), capacity/best_* (pose). A file is written as ``OUT.partial`` and
-renamed when complete. The work file also holds /work (pose masks and chunk_done flags, along
-``pose``) and the run's definition (attr ``work_definition``), so an interrupted run continues
-with ``--resume`` (:func:`resume_capacity_work`); both are removed when it completes.
+capacity/margin (pose, sign), capacity/best_* (pose). While it runs, the results are in the work
+file ``OUT.partial`` (:mod:`rpmap.io.workfile`: a header holding the run's definition, attr
+``work_definition``, then one checksummed record per chunk), so an interrupted or failed run
+continues with ``--resume`` (:func:`resume_capacity_work`); the file is then written as
+``OUT.tmp``, renamed to OUT, and the work file removed.
 """
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
-import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -56,14 +57,12 @@ from rpmap.io.base import (
     add_sign_dimensions,
     attach_dimensions,
     attr_text,
-    check_written,
     check_xarray_size,
-    close_file,
     create_dataset,
-    create_file,
     damaged,
     finish_result,
     memory_path,
+    new_file,
     open_result,
     open_stored,
     partial_path,
@@ -74,17 +73,18 @@ from rpmap.io.base import (
     set_attrs,
     start_result,
     string_dtype,
+    tmp_path,
+    utc_now,
     variable_attrs,
     write_grid,
 )
+from rpmap.io.workfile import Field, WorkFile, estimate_bytes
 from rpmap.signs import INDEX_RULE
 
 FORMAT = KINDS["capacity"].format
 FORMAT_VERSION = KINDS["capacity"].version
 #: Rows of /capacity/margin per HDF5 chunk (at most; fewer for many sign vectors).
 MARGIN_CHUNK_ENTRIES = 1 << 18
-#: gzip level of /capacity/margin (h5py's default for ``compression="gzip"``).
-MARGIN_COMPRESSION_LEVEL = 4
 
 
 #: ``long_name`` of every dataset of a capacity file (and of the /capacity group of a map).
@@ -105,64 +105,6 @@ def _json_dict(value: Any) -> str | None:
     return json.dumps(value) if isinstance(value, dict) else None
 
 
-def margin_chunk_rows(n_poses: int, n_signs: int) -> int:
-    """Rows (poses) of one HDF5 chunk of /capacity/margin (P, S)."""
-    return max(1, min(int(n_poses), MARGIN_CHUNK_ENTRIES // max(1, int(n_signs))))
-
-
-@dataclass(frozen=True)
-class PackedMargin:
-    """Rows ``[start, start + len(blobs) * rows)`` of /capacity/margin as the dataset stores them:
-    one blob per HDF5 chunk, the float32 rows (the grid's last chunk padded with the fill value
-    NaN) deflated at :data:`MARGIN_COMPRESSION_LEVEL` — HDF5's gzip filter, byte for byte.
-
-    Compressed where the margins are computed (a map worker, in parallel), so that the process
-    writing the file only copies the chunks (:func:`write_capacity_rows`).
-    """
-
-    start: int
-    rows: int
-    blobs: tuple[bytes, ...]
-
-
-def pack_margin(margin: np.ndarray, start: int, n_poses: int) -> PackedMargin | None:
-    """The rows ``margin`` (p, S) from pose ``start`` on as whole HDF5 chunks of
-    /capacity/margin, or None when they do not cover whole chunks (written as arrays then)."""
-    count, n_signs = (int(k) for k in margin.shape)
-    rows = margin_chunk_rows(n_poses, n_signs)
-    if count == 0 or start % rows or (count % rows and start + count != n_poses):
-        return None
-    values = np.ascontiguousarray(margin, dtype=np.float32)
-    blobs = []
-    for r in range(0, count, rows):
-        part = values[r : r + rows]
-        if part.shape[0] < rows:  # the last chunk of the grid: HDF5 fills it with NaN
-            pad = np.full((rows - part.shape[0], n_signs), np.nan, dtype=np.float32)
-            part = np.concatenate([part, pad], axis=0)
-        blobs.append(zlib.compress(part.data, MARGIN_COMPRESSION_LEVEL))
-    return PackedMargin(int(start), rows, tuple(blobs))
-
-
-def unpack_margin(packed: PackedMargin, n_signs: int) -> np.ndarray:
-    """The rows of ``packed`` (whole chunks, the last one padded) as a float32 (rows, S) array."""
-    parts = [np.frombuffer(zlib.decompress(b), dtype=np.float32) for b in packed.blobs]
-    return np.concatenate(parts).reshape(-1, int(n_signs))
-
-
-def _takes_packed(d: Any, packed: PackedMargin) -> bool:
-    """Whether the margin dataset ``d`` stores chunks as ``packed`` has them (a file made by an
-    older version, to resume, may not)."""
-    return (
-        d.chunks == (packed.rows, d.shape[1])
-        and d.dtype == np.float32
-        and d.compression == "gzip"
-        and d.compression_opts == MARGIN_COMPRESSION_LEVEL
-        and not d.shuffle
-        and not d.fletcher32
-        and d.scaleoffset is None
-    )
-
-
 def create_capacity_group(f: Any, n_poses: int, n_signs: int, attrs: dict[str, Any]) -> None:
     """Create the /capacity datasets (filled with NaN / -1) in the open h5py file ``f``.
 
@@ -176,7 +118,7 @@ def create_capacity_group(f: Any, n_poses: int, n_signs: int, attrs: dict[str, A
         Attributes of /capacity/margin: ``unit`` (str), ``weights`` (m,), ``load`` (dict, stored
         as JSON), optionally ``method``, ``tolerances`` (dict, JSON).
     """
-    rows = margin_chunk_rows(n_poses, n_signs)
+    rows = max(1, min(int(n_poses), MARGIN_CHUNK_ENTRIES // max(1, int(n_signs))))
     g = f.require_group("capacity")
     d = g.create_dataset(
         "margin",
@@ -185,7 +127,6 @@ def create_capacity_group(f: Any, n_poses: int, n_signs: int, attrs: dict[str, A
         chunks=(rows, int(n_signs)) if n_poses else None,
         fillvalue=np.nan,
         compression="gzip" if n_poses else None,
-        compression_opts=MARGIN_COMPRESSION_LEVEL if n_poses else None,
     )
     set_attrs(d, attrs, _json_dict)
     unit = str(attrs.get("unit", ""))
@@ -201,40 +142,40 @@ def create_capacity_group(f: Any, n_poses: int, n_signs: int, attrs: dict[str, A
     attach_dimensions(bm, ("pose",))
 
 
-def write_capacity_rows(
-    f: Any,
-    start: int,
-    chunk: dict[str, np.ndarray],
-    packed: PackedMargin | None = None,
-    margin_only: bool = False,
-) -> None:
+def write_capacity_rows(f: Any, start: int, chunk: dict[str, np.ndarray]) -> None:
     """Write the rows [start, start + len) of /capacity from ``chunk`` (see
-    :func:`rpmap.capacity.capacity_for_chunk`: margin (p, S), best_sign (p,), best_margin (p,)),
-    or with the margins as the compressed chunks ``packed`` instead (:func:`pack_margin` of the
-    same rows; ``chunk`` then needs no ``margin``): copied as they are when the dataset stores
-    its chunks so, else unpacked and written. ``margin_only``: the margins alone (the caller
-    writes best_sign and best_margin)."""
-    stop = int(start) + int(chunk["best_sign"].shape[0])
-    margin = f["capacity/margin"]
-    if packed is not None and packed.start == int(start) and _takes_packed(margin, packed):
-        for i, blob in enumerate(packed.blobs):
-            margin.id.write_direct_chunk((packed.start + i * packed.rows, 0), blob)
-    else:
-        margin[start:stop] = (
-            np.asarray(chunk["margin"], dtype=np.float32)
-            if packed is None
-            else unpack_margin(packed, margin.shape[1])[: stop - int(start)]
-        )
-    if margin_only:
-        return
+    :func:`rpmap.capacity.capacity_for_chunk`: margin (p, S), best_sign (p,), best_margin (p,))."""
+    stop = int(start) + int(chunk["margin"].shape[0])
+    f["capacity/margin"][start:stop] = np.asarray(chunk["margin"], dtype=np.float32)
     f["capacity/best_sign"][start:stop] = np.asarray(chunk["best_sign"], dtype=np.int32)
     f["capacity/best_margin"][start:stop] = np.asarray(chunk["best_margin"], dtype=np.float32)
 
 
-#: Root attribute of a work file: the JSON definition of the run, compared on --resume.
+#: Root attribute of a work file's header: the JSON definition of the run, compared on --resume.
 DEFINITION_ATTR = "work_definition"
-#: The per-pose datasets of a work file's /work group (along the dimension ``pose``).
+#: The per-pose arrays of a capacity work file's chunk records besides the /capacity rows.
 WORK_DATASETS = ("reachable", "singular", "conditioning")
+#: The /capacity rows of a chunk record.
+CAPACITY_ROWS = ("margin", "best_sign", "best_margin")
+#: Bytes of margins copied from the work file at once when the file is finished.
+COPY_BYTES = 2**25
+
+
+def work_fields(n_signs: int) -> tuple[Field, ...]:
+    """The per-pose arrays of a capacity run's chunk records (:mod:`rpmap.io.workfile`)."""
+    return (
+        Field("reachable", "|b1"),
+        Field("singular", "|b1"),
+        Field("conditioning", "<f8"),
+        Field("margin", "<f4", (int(n_signs),)),
+        Field("best_sign", "<i4"),
+        Field("best_margin", "<f4"),
+    )
+
+
+def estimate_work_bytes(n_poses: int, n_signs: int, chunk_size: int) -> int:
+    """Size of a capacity run's work file ``OUT.partial`` once every chunk is written."""
+    return estimate_bytes(work_fields(n_signs), n_poses, chunk_size)
 
 
 @dataclass(frozen=True)
@@ -247,10 +188,7 @@ class CapacityChunk:
         Shape (p,): the chunk's pose masks and σ_min/σ_max of J⁺ (0 where unreachable).
     capacity
         ``margin`` (p, S), ``best_sign`` (p,), ``best_margin`` (p,), see
-        :func:`rpmap.capacity.capacity_for_chunk`; without ``margin`` when ``packed_margin``
-        holds the margins.
-    packed_margin
-        The margins compressed as the file stores them (:func:`pack_margin`), or None.
+        :func:`rpmap.capacity.capacity_for_chunk`.
     """
 
     index: int
@@ -258,7 +196,6 @@ class CapacityChunk:
     singular: np.ndarray
     conditioning: np.ndarray
     capacity: dict[str, np.ndarray]
-    packed_margin: PackedMargin | None = None
 
 
 def _definition(
@@ -273,102 +210,140 @@ def _definition(
     return json.dumps(plain_definition, sort_keys=True, default=lambda o: np.asarray(o).tolist())
 
 
-class CapacityWriter:
-    """The work file ``OUT.partial`` of a capacity run, written chunk by chunk (each chunk is
-    flushed before it is marked done); ``finalize`` completes it and moves it into place. Use
-    :func:`create_capacity_work` or :func:`resume_capacity_work`."""
+@dataclass(frozen=True)
+class _Layout:
+    """What a capacity file holds besides its per-pose results (given again on --resume)."""
 
-    def __init__(
-        self,
-        path: Path,
-        file: h5py.File,
-        shape: tuple[int, ...],
-        chunk_size: int,
-        grid_dims: Sequence[str],
-    ) -> None:
+    root_attrs: dict[str, Any]
+    axes: tuple[MapAxis, ...]
+    sign_matrix: np.ndarray
+    sign_strings: tuple[str, ...]
+    margin_attrs: dict[str, Any]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(int(a.values.size) for a in self.axes)
+
+    @property
+    def n_poses(self) -> int:
+        return math.prod(self.shape)
+
+    @property
+    def chunk_size(self) -> int:
+        return int(self.root_attrs["chunk_size"])
+
+
+class CapacityWriter:
+    """The work file ``OUT.partial`` of a capacity run (:class:`rpmap.io.workfile.WorkFile`: a
+    header, then one checksummed record per chunk); ``finalize`` writes the capacity file from it
+    (as ``OUT.tmp``, renamed to OUT) and removes it. Use :func:`create_capacity_work` or
+    :func:`resume_capacity_work`."""
+
+    def __init__(self, path: Path, work: WorkFile, layout: _Layout, started: str) -> None:
         self.path = Path(path)
         self.partial = partial_path(self.path)
-        self.shape = shape
-        self.n_poses = math.prod(shape)
-        self.chunk_size = int(chunk_size)
-        self._grid_dims = tuple(grid_dims)
-        self._f = file
-        self._datasets: dict[str, Any] | None = None
+        self._work = work
+        self._layout = layout
+        self.started = started
+        self.shape = layout.shape
+        self.n_poses = layout.n_poses
+        self.chunk_size = layout.chunk_size
 
     @property
     def pending_chunks(self) -> list[int]:
         """Indices of the chunks not written yet, ascending."""
-        done = np.asarray(self._f["work/chunk_done"][()], dtype=bool)
-        return [int(k) for k in np.flatnonzero(~done)]
+        return self._work.pending_chunks
 
     def write_chunks(self, chunks: Sequence[CapacityChunk]) -> None:
-        """Store the chunks' masks and capacity datasets, flush, then mark them done.
+        """Append the chunks' masks and capacity rows to the work file, one record each.
 
-        Runs of consecutive chunks are written with one HDF5 write per dataset (the margins as
-        their compressed chunks, where the chunks carry them)."""
-        f = self._f
-        if self._datasets is None:  # open handles, made on the first write
-            names = ("work/reachable", "work/singular", "work/conditioning", "work/chunk_done",
-                     "capacity/best_sign", "capacity/best_margin")  # fmt: skip
-            self._datasets = {name: f[name] for name in names}
-        ds = self._datasets
-        runs: list[list[CapacityChunk]] = []
-        for chunk in sorted(chunks, key=lambda c: c.index):
-            if runs and runs[-1][-1].index == chunk.index - 1:
-                runs[-1].append(chunk)
-            else:
-                runs.append([chunk])
-        for run in runs:
-            start = run[0].index * self.chunk_size
-            stop = start + sum(len(c.reachable) for c in run)
-
-            def joined(values: list[np.ndarray]) -> np.ndarray:
-                return values[0] if len(values) == 1 else np.concatenate(values, axis=0)
-
-            ds["work/reachable"][start:stop] = joined([c.reachable for c in run])
-            ds["work/singular"][start:stop] = joined([c.singular for c in run])
-            ds["work/conditioning"][start:stop] = joined([c.conditioning for c in run])
-            for key in ("best_sign", "best_margin"):
-                ds[f"capacity/{key}"][start:stop] = joined([c.capacity[key] for c in run])
-            for chunk in run:
-                write_capacity_rows(
-                    f, chunk.index * self.chunk_size, chunk.capacity, chunk.packed_margin,
-                    margin_only=True,
-                )
-        f.flush()
-        check_written(f)  # a chunk is marked done only when its data is on disk
-        for run in runs:
-            ds["work/chunk_done"][run[0].index : run[-1].index + 1] = True
-        f.flush()
-        check_written(f)
+        Raises
+        ------
+        OutputFileError
+            The work file cannot be written (the chunks of this call are not kept).
+        """
+        records = []
+        for chunk in chunks:
+            arrays = {
+                "reachable": chunk.reachable,
+                "singular": chunk.singular,
+                "conditioning": chunk.conditioning,
+                **{k: chunk.capacity[k] for k in CAPACITY_ROWS},
+            }
+            records.append((chunk.index, arrays))
+        try:
+            self._work.append(records)
+        except ValueError as e:
+            raise ResultFileError(f"{self.partial}: {e}") from e
 
     def finalize(self) -> Path:
-        """Write the pose masks, mark the file complete, close it and move it into place."""
-        f = self._f
-        self._datasets = None
-        for name in ("reachable", "singular", "conditioning"):
-            d = create_dataset(
-                f, f"poses/{name}", data=f[f"work/{name}"][()].reshape(self.shape)
+        """Write the capacity file as ``OUT.tmp`` from the work file, rename it to OUT, then
+        remove the work file (a failure on the way leaves the work file to finish with
+        --resume).
+
+        Raises
+        ------
+        ResultFileError
+            If some chunk is not written yet.
+        OutputFileError
+            The file cannot be written.
+        """
+        if self.pending_chunks:
+            raise ResultFileError(
+                f"{self.path}: {len(self.pending_chunks)} chunks are not computed yet"
             )
-            attach_dimensions(d, self._grid_dims)
-        # detach the work datasets first, or /pose keeps references to deleted datasets
-        pose = f["pose"]
-        for name in WORK_DATASETS:
-            f[f"work/{name}"].dims[0].detach_scale(pose)
-        del f["work"]
-        del f.attrs[DEFINITION_ATTR]
-        finish_result(f, long_names=LONG_NAMES)
-        try:
-            close_file(f)
-        except BaseException:  # the work file was being rewritten in place: not resumable
-            self.partial.unlink(missing_ok=True)
-            raise
-        return publish(self.partial, self.path)
+        lay = self._layout
+        work = self._work
+        tmp = tmp_path(self.path)
+        with new_file(tmp) as f:
+            start_result(f, "capacity")
+            f.attrs["started"] = self.started
+            f.attrs["created"] = self.started
+            set_attrs(f, lay.root_attrs, _json_dict)
+            write_grid(f, lay.axes)
+            add_sign_dimensions(f, lay.sign_strings, lay.sign_matrix.shape[1])
+            add_pose_dimension(f, lay.n_poses)
+            d = create_dataset(f, "signs/matrix", data=lay.sign_matrix)
+            d.attrs["index_rule"] = INDEX_RULE
+            attach_dimensions(d, ("sign", "drive"))
+            d = f.create_dataset(
+                "signs/strings", data=np.array(list(lay.sign_strings), dtype=string_dtype())
+            )
+            attach_dimensions(d, ("sign",))
+            S = len(lay.sign_strings)
+            create_capacity_group(f, lay.n_poses, S, lay.margin_attrs)
+            step = max(1, COPY_BYTES // (4 * max(1, S)))
+            for a in range(0, lay.n_poses, step):
+                b = min(lay.n_poses, a + step)
+                write_capacity_rows(f, a, {k: work.read(k, a, b) for k in CAPACITY_ROWS})
+            grid_dims = tuple(a.name for a in lay.axes)
+            for name in WORK_DATASETS:
+                values = work.read(name, 0, lay.n_poses).reshape(lay.shape)
+                dtype = np.float64 if name == "conditioning" else bool
+                d = create_dataset(f, f"poses/{name}", data=values.astype(dtype))
+                attach_dimensions(d, grid_dims)
+            finish_result(f, long_names=LONG_NAMES)
+        work.close()
+        publish(tmp, self.path)
+        work.remove()
+        return self.path
 
     def close(self) -> None:
         """Close without finishing (the .partial file stays; --resume continues it)."""
-        self._datasets = None
-        close_file(self._f, check=False)
+        self._work.close()
+
+
+def _header_image(definition: str, root_attrs: dict[str, Any], started: str) -> bytes:
+    """The header of a capacity work file: an HDF5 image (in memory) of its root attrs and the
+    run's definition, ``complete`` False."""
+    image = io.BytesIO()
+    with h5py.File(image, "w") as f:
+        start_result(f, "capacity")
+        f.attrs["started"] = started
+        f.attrs["created"] = started
+        f.attrs[DEFINITION_ATTR] = definition
+        set_attrs(f, root_attrs, _json_dict)
+    return image.getvalue()
 
 
 def create_capacity_work(
@@ -381,40 +356,47 @@ def create_capacity_work(
 ) -> CapacityWriter:
     """Start a capacity file: create (overwrite) its work file ``path + ".partial"``.
 
-    ``root_attrs`` must hold ``chunk_size``. Besides the final layout's groups the work file has
-    /work/reachable, /work/singular, /work/conditioning (P,), /work/chunk_done (n_chunks,) bool
-    and the run's definition (attr ``work_definition``), all removed when it is finished; it is
-    ``complete`` False, so no reader accepts it.
+    ``root_attrs`` must hold ``chunk_size``. The work file (:mod:`rpmap.io.workfile`) appears
+    with its whole header (the run's definition) or not at all; the chunks are appended to it.
     """
     path = Path(path)
-    shape = tuple(int(a.values.size) for a in axes)
-    n_poses = math.prod(shape)
-    chunk_size = int(root_attrs["chunk_size"])
-    f = create_file(partial_path(path))
-    start_result(f, "capacity")
-    f.attrs["created"] = f.attrs["started"]
-    f.attrs[DEFINITION_ATTR] = _definition(root_attrs, axes, margin_attrs)
-    set_attrs(f, root_attrs, _json_dict)
-    write_grid(f, axes)
-    sign_matrix = np.asarray(sign_matrix, dtype=np.int8)
-    add_sign_dimensions(f, sign_strings, sign_matrix.shape[1])
-    add_pose_dimension(f, n_poses)
-    d = create_dataset(f, "signs/matrix", data=sign_matrix)
-    d.attrs["index_rule"] = INDEX_RULE
-    attach_dimensions(d, ("sign", "drive"))
-    d = f.create_dataset("signs/strings", data=np.array(list(sign_strings), dtype=string_dtype()))
-    attach_dimensions(d, ("sign",))
-    create_capacity_group(f, n_poses, len(sign_strings), margin_attrs)
-    for name, dtype, fill in (
-        ("reachable", bool, False),
-        ("singular", bool, False),
-        ("conditioning", np.float64, 0.0),
-    ):
-        d = f.create_dataset(f"work/{name}", shape=(n_poses,), dtype=dtype, fillvalue=fill)
-        attach_dimensions(d, ("pose",))
-    f.create_dataset("work/chunk_done", data=np.zeros(-(-n_poses // chunk_size), dtype=bool))
-    f.flush()
-    return CapacityWriter(path, f, shape, chunk_size, tuple(a.name for a in axes))
+    layout = _Layout(
+        dict(root_attrs), tuple(axes), np.asarray(sign_matrix, dtype=np.int8),
+        tuple(sign_strings), dict(margin_attrs),
+    )  # fmt: skip
+    started = utc_now()
+    image = _header_image(_definition(root_attrs, axes, margin_attrs), root_attrs, started)
+    work = WorkFile.create(
+        partial_path(path), image, work_fields(len(layout.sign_strings)), layout.n_poses,
+        layout.chunk_size,
+    )  # fmt: skip
+    return CapacityWriter(path, work, layout, started)
+
+
+def _read_header(work: Path) -> tuple[str, int, str]:
+    """(definition, chunk size, started) of the capacity work file ``work``.
+
+    Raises
+    ------
+    ResultFileError
+        Damaged, foreign or of another kind (one line: run without --resume).
+    """
+    image = WorkFile.read_header(work)
+    try:
+        with h5py.File(io.BytesIO(image), "r") as f:
+            if attr_text(f.attrs.get("format", "")) != FORMAT or DEFINITION_ATTR not in f.attrs:
+                raise ResultFileError(f"{work}: not an rpmap-capacity work file")
+            return (
+                attr_text(f.attrs[DEFINITION_ATTR]),
+                int(f.attrs["chunk_size"]),
+                attr_text(f.attrs["started"]),
+            )
+    except ResultFileError:
+        raise
+    except READ_ERRORS as e:
+        raise ResultFileError(
+            f"{work}: damaged work file ({' '.join(str(e).split())}); run without --resume"
+        ) from e
 
 
 def capacity_work_chunk_size(path: str | os.PathLike) -> int | None:
@@ -423,9 +405,8 @@ def capacity_work_chunk_size(path: str | os.PathLike) -> int | None:
     if not work.exists():
         return None
     try:
-        with h5py.File(work, "r") as f:
-            return int(f.attrs["chunk_size"])
-    except READ_ERRORS:
+        return _read_header(work)[1]
+    except ResultFileError:
         return None
 
 
@@ -433,46 +414,38 @@ def resume_capacity_work(
     path: str | os.PathLike,
     root_attrs: dict[str, Any],
     axes: Sequence[MapAxis],
+    sign_matrix: np.ndarray,
+    sign_strings: Sequence[str],
     margin_attrs: dict[str, Any],
 ) -> CapacityWriter:
-    """Reopen the work file of an interrupted capacity run with the same definition.
+    """Reopen the work file of an interrupted capacity run with the same definition (its valid
+    chunk records count as done; a torn one is dropped and its chunk computed again).
 
     Raises
     ------
     ResultFileError
         No work file, a damaged or foreign one, or one started with another robot description,
-        grid, load, weights, bounds, threshold or chunk size.
+        grid, load, weights, bounds, threshold or chunk size (one line: run without --resume).
     """
     path = Path(path)
     work = partial_path(path)
     if not work.exists():
         hint = f" ({path} exists and is complete)" if path.exists() else ""
         raise ResultFileError(f"{work}: nothing to resume{hint}; run without --resume")
-    try:
-        f = create_file(work, "r+")
-    except OSError as e:
+    definition, _, started = _read_header(work)
+    if definition != _definition(root_attrs, axes, margin_attrs):
         raise ResultFileError(
-            f"{work}: damaged work file ({e}); delete it and run without --resume"
-        ) from e
-    shape = tuple(int(a.values.size) for a in axes)
-    try:
-        if attr_text(f.attrs.get("format", "")) != FORMAT or "work/chunk_done" not in f:
-            raise ResultFileError(f"{work}: not an rpmap-capacity work file")
-        if attr_text(f.attrs.get(DEFINITION_ATTR, "")) != _definition(
-            root_attrs, axes, margin_attrs
-        ):
-            raise ResultFileError(
-                f"{work}: was started with a different robot, grid, load, weights, bounds, "
-                "threshold or chunk size; run without --resume to start again"
-            )
-        if f["work/reachable"].shape != (math.prod(shape),):
-            raise ResultFileError(f"{work}: damaged work file (work/reachable)")
-    except Exception:
-        close_file(f, check=False)
-        raise
-    return CapacityWriter(
-        path, f, shape, int(root_attrs["chunk_size"]), tuple(a.name for a in axes)
+            f"{work}: was started with a different robot, grid, load, weights, bounds, "
+            "threshold or chunk size; run without --resume to start again"
+        )
+    layout = _Layout(
+        dict(root_attrs), tuple(axes), np.asarray(sign_matrix, dtype=np.int8),
+        tuple(sign_strings), dict(margin_attrs),
+    )  # fmt: skip
+    opened = WorkFile.resume(
+        work, work_fields(len(layout.sign_strings)), layout.n_poses, layout.chunk_size
     )
+    return CapacityWriter(path, opened, layout, started)
 
 
 @dataclass(frozen=True)
@@ -643,6 +616,7 @@ __all__ = [
     "CapacityFile",
     "CapacityWriter",
     "create_capacity_group",
+    "estimate_work_bytes",
     "read_capacity",
     "write_capacity_rows",
 ]

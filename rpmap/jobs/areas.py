@@ -15,7 +15,7 @@ import math
 import os
 import tempfile
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
@@ -24,7 +24,14 @@ import numpy as np
 from rpmap.capacity import CapacityOptions, capacity_attrs, capacity_for_chunk
 from rpmap.errors import SolverError
 from rpmap.feasibility import DriveBounds, FeasibilityEngine, NullspaceEngine
-from rpmap.grid import DEFAULT_CHUNK_SIZE, MapAxis, build_axes, grid_shape, poses_of_chunk
+from rpmap.grid import (
+    DEFAULT_CHUNK_SIZE,
+    MapAxis,
+    build_axes,
+    check_chunk_count,
+    grid_shape,
+    poses_of_chunk,
+)
 from rpmap.io.areas import (
     ChunkResult,
     MapFile,
@@ -35,7 +42,6 @@ from rpmap.io.areas import (
     read_map,
     resume_map,
 )
-from rpmap.io.capacity import pack_margin
 from rpmap.jobs.cost import capacity_task_poses
 from rpmap.jobs.runner import DEFAULT_N_JOBS, TASK_POSES, run_chunks
 from rpmap.kinematics import evaluate_kinematics
@@ -292,22 +298,10 @@ class AreaChunks:
     compiled: bool
 
     def __call__(self, chunk_indices: Sequence[int]) -> list[ChunkResult]:
-        results = evaluate_chunks(
+        return evaluate_chunks(
             self.robot, self.axes, self.chunk_size, chunk_indices, self.engine, self.bounds,
             self.singular_threshold, self.evaluate, self.capacity, self.compiled,
         )
-        if self.capacity is None:
-            return results
-        n_poses = math.prod(grid_shape(self.axes))
-        packed_results = []
-        for r in results:  # the margins compressed here, in the worker (rpmap.io.capacity)
-            assert r.capacity is not None  # every chunk of a capacity map has margins
-            packed = pack_margin(r.capacity["margin"], r.index * self.chunk_size, n_poses)
-            if packed is not None:
-                rest = {key: v for key, v in r.capacity.items() if key != "margin"}
-                r = replace(r, capacity=rest, packed_margin=packed)
-            packed_results.append(r)
-        return packed_results
 
     def warm_up(self) -> None:
         """Compile (or load from numba's cache) the kernels once, before threads need them or
@@ -424,6 +418,7 @@ def map_areas(
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
     shape = grid_shape(axes)
+    check_chunk_count(math.prod(shape), int(chunk_size))
     if len(shape) != int(robot.m):
         raise ValueError(f"{len(shape)} grid axes for a robot with m = {robot.m}")
     header = MapHeader(

@@ -26,13 +26,13 @@ from rpmap.grid import (
     DEFAULT_CHUNK_SIZE,
     MapAxis,
     build_axes,
+    check_chunk_count,
     count_chunks,
     grid_shape,
     poses_of_chunk,
 )
 from rpmap.io.capacity import (
     CapacityChunk,
-    pack_margin,
     CapacityFile,
     CapacityWriter,
     capacity_work_chunk_size,
@@ -84,19 +84,8 @@ class CapacityChunks:
                 self.robot, kin.jacobian, self.signs, self.load, self.weights,
                 tested=reachable & ~singular, T_min=self.T_min, T_max=self.T_max,
             )
-            # compressed here, in the worker: the process writing the file only copies it
-            packed = pack_margin(capacity["margin"], int(k) * self.chunk_size, self.n_poses)
-            if packed is not None:  # sent once, compressed
-                capacity = {key: v for key, v in capacity.items() if key != "margin"}
-            out.append(
-                CapacityChunk(int(k), reachable, singular, conditioning, capacity, packed)
-            )
+            out.append(CapacityChunk(int(k), reachable, singular, conditioning, capacity))
         return out
-
-    @property
-    def n_poses(self) -> int:
-        """Poses of the grid."""
-        return math.prod(grid_shape(self.axes))
 
 
 def map_capacity(
@@ -179,6 +168,7 @@ def map_capacity(
         chunk_size = stored if stored is not None else DEFAULT_CHUNK_SIZE
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
+    check_chunk_count(math.prod(grid_shape(axes)), int(chunk_size))
     signs = sign_matrix(n)
     root_attrs = {
         "command": command,
@@ -203,10 +193,9 @@ def map_capacity(
     )
 
     def open_writer() -> CapacityWriter:
-        if resume:
-            return resume_capacity_work(out_path, root_attrs, axes, margin_attrs)
         strings = [sign_string(k, n) for k in range(2**n)]
-        return create_capacity_work(out_path, root_attrs, axes, signs, strings, margin_attrs)
+        start = resume_capacity_work if resume else create_capacity_work
+        return start(out_path, root_attrs, axes, signs, strings, margin_attrs)
 
     run_chunks(
         task,
