@@ -37,7 +37,7 @@ def test_time_estimate_counts_worker_start_and_the_work_of_the_exact_methods():
     compiled kernels (n - m > 2) costs the work of its vertex or facet method."""
     from rpmap.feasibility import make_engine
     from rpmap.feasibility.nullspace import NullspaceEngine
-    from rpmap.jobs.cost import STARTUP_SECONDS, WORKER_START_SECONDS, estimate_seconds
+    from rpmap.jobs.cost import STARTUP_SECONDS, estimate_seconds, worker_start_seconds
 
     engine = NullspaceEngine()
     threads = estimate_seconds(engine, 1000, 8, 6, jobs=2)  # r = 2: compiled, in threads
@@ -48,7 +48,7 @@ def test_time_estimate_counts_worker_start_and_the_work_of_the_exact_methods():
         estimate_seconds(engine, 1000, 5, 2, jobs=2),  # r = 3: numpy, in processes
         estimate_seconds(make_engine("lp"), 1000, 8, 6, jobs=2),
     ):
-        assert other >= threads + WORKER_START_SECONDS
+        assert other >= threads + worker_start_seconds()
     one_job = estimate_seconds(engine, 1000, 5, 2, jobs=1)  # tasks in this process
     assert one_job == STARTUP_SECONDS + 1000 * engine.seconds_per_pose(5, 2)
     per_pose = [engine.seconds_per_pose(n, m) for n, m in [(8, 6), (5, 2), (7, 4), (10, 7)]]

@@ -12,6 +12,7 @@ from rpmap.cli.capacity import capacity_options
 from rpmap.cli.common import FINITE_FLOAT, command_line
 from rpmap.cli.warmup import compile_notice
 from rpmap.feasibility import ENGINES
+from rpmap.limits import MAX_CHUNK_SIZE, MAX_JOBS
 from rpmap.outputfile import check_outputs, check_size_limit
 
 
@@ -58,7 +59,7 @@ def _kernel_groups(engine, robot, shape, numpy_only: bool) -> list[str]:
 @click.option(
     "-j",
     "--jobs",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_JOBS),
     default=2,
     show_default=True,
     help="Worker processes (with --backend dask: tasks at once; default the whole cluster).",
@@ -72,7 +73,7 @@ def _kernel_groups(engine, robot, shape, numpy_only: bool) -> list[str]:
 )
 @click.option(
     "--chunk-size",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_CHUNK_SIZE),
     default=None,
     help="Poses per work unit [default: 1024, or the unfinished file's with --resume].",
 )
@@ -156,7 +157,7 @@ def areas(
     from rpmap.errors import PoseError
     from rpmap.feasibility import DriveBounds, make_engine
     from rpmap.grid import DEFAULT_CHUNK_SIZE, build_axes, count_chunks, grid_shape
-    from rpmap.io.areas import estimate_output_bytes, partial_path
+    from rpmap.io.areas import estimate_output_bytes, estimate_work_bytes, partial_path
     from rpmap.jobs import check_resources, estimate_seconds, map_areas
     from rpmap.robot import load_robot
 
@@ -179,7 +180,12 @@ def areas(
     check_outputs({"ROBOT_FILE": robot_file}, {"-o": out})
     shape = grid_shape(axes)
     n_bytes = estimate_output_bytes(shape, robot.n)
+    # the work file OUT.partial (uncompressed results) is there until the map file is written
+    work_bytes = estimate_work_bytes(
+        shape, robot.n, chunk_size or DEFAULT_CHUNK_SIZE, capacity is not None
+    )
     check_size_limit(out, n_bytes)
+    check_size_limit(partial_path(out), work_bytes)
     seconds = estimate_seconds(
         feasibility_engine,
         math.prod(shape),
@@ -190,7 +196,7 @@ def areas(
         capacity=capacity is not None,
     )
     seconds += compile_notice(_kernel_groups(feasibility_engine, robot, shape, numpy_only), quiet)
-    check_resources(out, n_bytes, feasibility_engine, robot.n, seconds, force)
+    check_resources(out, n_bytes + work_bytes, feasibility_engine, robot.n, seconds, force)
     if not quiet:
         workers = (
             f"dask at {scheduler or 'a local cluster'}" if backend == "dask" else f"{jobs} jobs"

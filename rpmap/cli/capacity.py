@@ -11,6 +11,7 @@ import numpy as np
 
 from rpmap.cli.common import FINITE_FLOAT, command_line, parse_floats, robot_argument
 from rpmap.errors import PoseError
+from rpmap.limits import MAX_CHUNK_SIZE, MAX_JOBS
 from rpmap.outputfile import check_outputs, check_size_limit
 
 
@@ -140,14 +141,14 @@ def summary_lines(cf, limit: int = 10) -> list[str]:
 )
 @click.option(
     "--chunk-size",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_CHUNK_SIZE),
     default=None,
     help="Poses per work unit [default: 1024, or the unfinished file's with --resume].",
 )
 @click.option(
     "-j",
     "--jobs",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_JOBS),
     default=2,
     show_default=True,
     help="Worker processes; the file is the same for any number.",
@@ -188,7 +189,9 @@ def capacity(
     interrupted run continues with --resume; plot: rpmap plot capacity).
     """
 
-    from rpmap.grid import build_axes
+    from rpmap.grid import DEFAULT_CHUNK_SIZE, build_axes
+    from rpmap.io.base import partial_path
+    from rpmap.io.capacity import estimate_work_bytes
     from rpmap.jobs.capacity import map_capacity
     from rpmap.robot import load_robot
 
@@ -212,6 +215,11 @@ def capacity(
     check_outputs({"ROBOT.yaml": robot_file}, {"-o": out})
     n_poses = math.prod(a.values.size for a in axes)
     check_size_limit(out, n_poses * (4 * 2**robot.n + 18))
+    # the work file OUT.partial (the same rows, uncompressed) until the file is written
+    check_size_limit(
+        partial_path(out),
+        estimate_work_bytes(n_poses, 2**robot.n, chunk_size or DEFAULT_CHUNK_SIZE),
+    )
     try:
         cf = map_capacity(
             robot,

@@ -14,6 +14,7 @@ from rpmap.cli.common import (
 )
 from rpmap.cli.stiffness_poses import choose_poses, parse_gear_ratio, with_pose_options
 from rpmap.inputfile import read_yaml_file
+from rpmap.limits import MAX_DIRECTIONS
 from rpmap.outputfile import check_outputs
 
 
@@ -133,14 +134,14 @@ def load_config(ctx: click.Context, param: click.Parameter, value: str | None) -
 @click.option(
     "--directions",
     "n_directions",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_DIRECTIONS),
     default=None,
     help="Store K_S of each resulting K_X along N sampled directions.",
 )
 @click.option(
     "--sweep",
     "n_sweep",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_DIRECTIONS),
     default=None,
     help="max-directional: also maximise K_S along each of N sampled directions.",
 )
@@ -156,6 +157,14 @@ def load_config(ctx: click.Context, param: click.Parameter, value: str | None) -
     type=click.Path(dir_okay=False),
     default=None,
     help="Write an HDF5 result file (format rpmap-stiffness).",
+)
+@click.option(
+    "-j",
+    "--jobs",
+    type=click.IntRange(min=1),
+    default=2,
+    show_default=True,
+    help="Worker processes solving chunks of the poses; the result is the same for any number.",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 def control(
@@ -181,6 +190,7 @@ def control(
     n_sweep,
     singular_threshold,
     output,
+    jobs,
     as_json,
 ) -> None:
     """Solve a stiffness control task at every pose (default: the robot's workspace grid).
@@ -189,7 +199,7 @@ def control(
     the drive forces T and the resulting K_Xa, K_Xp. Tasks refuse robots with too few drives.
     """
     from rpmap.io.stiffness import write_stiffness_study
-    from rpmap.stiffness.study import run_control_study
+    from rpmap.jobs.stiffness import study_stiffness
     from rpmap.stiffness.tasks import check_drive_count
 
     ctx = click.get_current_context()
@@ -204,10 +214,11 @@ def control(
     def floats(text, what, counts=None):
         return None if text is None else parse_floats(text, what, counts)
 
-    study = run_control_study(
+    study = study_stiffness(
         robot,
         task,
         choose_poses(robot, pose_texts, poses_file, grids, circle),
+        n_jobs=jobs,
         load=floats(load_text, "--load", (m,)),
         circle_load=circle_load,
         direction=floats(direction_text, "--direction", (m,)),

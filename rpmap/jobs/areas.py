@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import tempfile
 from collections.abc import Callable, Sequence
@@ -23,7 +24,14 @@ import numpy as np
 from rpmap.capacity import CapacityOptions, capacity_attrs, capacity_for_chunk
 from rpmap.errors import SolverError
 from rpmap.feasibility import DriveBounds, FeasibilityEngine, NullspaceEngine
-from rpmap.grid import DEFAULT_CHUNK_SIZE, MapAxis, build_axes, grid_shape, poses_of_chunk
+from rpmap.grid import (
+    DEFAULT_CHUNK_SIZE,
+    MapAxis,
+    build_axes,
+    check_chunk_count,
+    grid_shape,
+    poses_of_chunk,
+)
 from rpmap.io.areas import (
     ChunkResult,
     MapFile,
@@ -34,7 +42,8 @@ from rpmap.io.areas import (
     read_map,
     resume_map,
 )
-from rpmap.jobs.runner import DEFAULT_N_JOBS, run_chunks
+from rpmap.jobs.cost import capacity_task_poses
+from rpmap.jobs.runner import DEFAULT_N_JOBS, TASK_POSES, run_chunks
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import Robot
 from rpmap.signs import admissible_mask, sign_matrix
@@ -295,7 +304,10 @@ class AreaChunks:
         )
 
     def warm_up(self) -> None:
-        """Compile (or load from numba's cache) the kernels once, before threads need them."""
+        """Compile (or load from numba's cache) the kernels once, before threads need them or
+        workers are forked (nothing for the numpy code or a kinematics override)."""
+        if not self.compiled or self.evaluate is not None:
+            return
         from rpmap.kinematics.compiled import CompiledRobot, compiled_kinematics
 
         n, m = int(self.robot.n), int(self.robot.m)
@@ -406,6 +418,7 @@ def map_areas(
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
     shape = grid_shape(axes)
+    check_chunk_count(math.prod(shape), int(chunk_size))
     if len(shape) != int(robot.m):
         raise ValueError(f"{len(shape)} grid axes for a robot with m = {robot.m}")
     header = MapHeader(
@@ -461,6 +474,7 @@ def map_areas(
         backend=backend,
         scheduler=scheduler,
         threads=threads,
+        task_poses=TASK_POSES if capacity is None else capacity_task_poses(robot.n, robot.m),
         warm_up=task.warm_up,
         progress=f"{header.robot_name} ({header.engine})" if progress else None,
         finish=finish,

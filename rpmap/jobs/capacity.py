@@ -26,6 +26,7 @@ from rpmap.grid import (
     DEFAULT_CHUNK_SIZE,
     MapAxis,
     build_axes,
+    check_chunk_count,
     count_chunks,
     grid_shape,
     poses_of_chunk,
@@ -40,6 +41,7 @@ from rpmap.io.capacity import (
     resume_capacity_work,
 )
 from rpmap.jobs.areas import DEFAULT_SINGULAR_THRESHOLD
+from rpmap.jobs.cost import capacity_task_poses
 from rpmap.jobs.runner import DEFAULT_N_JOBS, run_chunks
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import Robot
@@ -166,6 +168,7 @@ def map_capacity(
         chunk_size = stored if stored is not None else DEFAULT_CHUNK_SIZE
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
+    check_chunk_count(math.prod(grid_shape(axes)), int(chunk_size))
     signs = sign_matrix(n)
     root_attrs = {
         "command": command,
@@ -190,10 +193,9 @@ def map_capacity(
     )
 
     def open_writer() -> CapacityWriter:
-        if resume:
-            return resume_capacity_work(out_path, root_attrs, axes, margin_attrs)
         strings = [sign_string(k, n) for k in range(2**n)]
-        return create_capacity_work(out_path, root_attrs, axes, signs, strings, margin_attrs)
+        start = resume_capacity_work if resume else create_capacity_work
+        return start(out_path, root_attrs, axes, signs, strings, margin_attrs)
 
     run_chunks(
         task,
@@ -203,6 +205,7 @@ def map_capacity(
         n_jobs=n_jobs,
         backend=backend,
         scheduler=scheduler,
+        task_poses=capacity_task_poses(n, m),
         progress=f"{robot.name} capacity" if progress else None,
         finish=CapacityWriter.finalize,
     )

@@ -4,12 +4,14 @@ that refuse a run that cannot finish (disk space, days of solver time, too many 
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 from pathlib import Path
 
 from rpmap.errors import RpmapError
 from rpmap.feasibility import FeasibilityEngine
+from rpmap.jobs.runner import TASK_POSES, forks_workers
 
 #: A solver run (qp/lp) estimated longer than this is refused without --force.
 MAX_SOLVER_HOURS = 24.0
@@ -23,9 +25,16 @@ MAX_SOLVER_SIGNS = 4096
 #: shipped robot's default grid (benchmarks/RESULTS.md, "Kernel compilation").
 STARTUP_SECONDS = 1.0
 #: Added when the tasks run in worker processes (an engine outside the compiled kernels: qp, lp,
-#: nullspace with n - m > 2, ``--numpy``, ``--capacity``) and more than one job: starting the
-#: workers, each importing rpmap and loading its kernels, s.
-WORKER_START_SECONDS = 1.5
+#: nullspace with n - m > 2, ``--numpy``, ``--capacity``) and more than one job, s: workers
+#: forked from this process on Linux (first task after ≈ 0.1 s, measured), else loky's
+#: interpreters, each importing rpmap and loading its kernels (≈ 1-1.5 s).
+FORKED_WORKER_START_SECONDS = 0.2
+SPAWNED_WORKER_START_SECONDS = 1.5
+
+
+def worker_start_seconds() -> float:
+    """Start-up of a run's worker processes on this platform, s (see above)."""
+    return FORKED_WORKER_START_SECONDS if forks_workers() else SPAWNED_WORKER_START_SECONDS
 
 
 def estimate_seconds(
@@ -37,14 +46,13 @@ def estimate_seconds(
     compiled: bool = True,
     capacity: bool = False,
 ) -> float:
-    """Rough wall time of a map command: :data:`STARTUP_SECONDS`, :data:`WORKER_START_SECONDS`
+    """Rough wall time of a map command: :data:`STARTUP_SECONDS`, :func:`worker_start_seconds`
     when the tasks run in worker processes (not in threads of the compiled kernels; ``capacity``:
     the run also maps capacity margins), then every pose tested at the engine's
     :meth:`~rpmap.feasibility.FeasibilityEngine.seconds_per_pose`, spread over ``jobs``
     (measured against the estimate: benchmarks/bench_estimates.py)."""
-    runs_in_threads = getattr(engine, "runs_in_threads", lambda n, m: False)
-    threads = compiled and not capacity and runs_in_threads(n, m)
-    start = STARTUP_SECONDS + (WORKER_START_SECONDS if not threads and jobs != 1 else 0.0)
+    threads = compiled and not capacity and engine.runs_in_threads(n, m)
+    start = STARTUP_SECONDS + (worker_start_seconds() if not threads and jobs != 1 else 0.0)
     return start + n_poses * engine.seconds_per_pose(n, m, compiled) / max(1, jobs)
 
 
@@ -111,3 +119,18 @@ def check_resources(
             f"(a solve per pose and sign vector); use the nullspace engine, a coarser --grid, "
             f"or --force"
         )
+
+
+#: (pose, facet, sign vector) entries of a capacity task: ~0.25 s of work (the octapod: 56 facets
+#: x 256 sign vectors, about 120 µs per pose on this machine's cores: two chunks of 1024 poses).
+#: Small tasks keep both workers busy to the end; not smaller, or the parent's writing (a few ms
+#: per task) takes a share of the cores the workers need.
+TASK_ENTRIES = 1 << 25
+
+
+def capacity_task_poses(n: int, m: int) -> int:
+    """Poses per capacity task for n drives and m coordinates: :data:`TASK_ENTRIES` over the
+    facets C(n, m-1) times the sign vectors 2^n, at most the area maps'
+    :data:`rpmap.jobs.runner.TASK_POSES`."""
+    entries = math.comb(n, max(0, m - 1)) * 2**n
+    return max(1, min(TASK_POSES, TASK_ENTRIES // max(1, entries)))

@@ -7,28 +7,49 @@ A job is a grid cut into chunks of consecutive poses (C order) and two things:
 - a **writer** (:class:`ChunkWriter`): the work file, which knows the chunks still pending and
   stores results as they arrive (in the parent).
 
-Chunks run through ``joblib.Parallel(return_as="generator")``, which yields them **in submission
-order**, so the parent writes them in order and the file is the same for any ``n_jobs`` and any
-backend. Every result is flushed to the work file as it arrives; an interrupted run is continued
+Chunks run through ``joblib.Parallel(return_as="generator")`` (or the forked pool below), which
+yields them **in submission order**, so the parent writes them in order and the file is the same
+for any ``n_jobs`` and any backend. Every result is appended to the work file as it arrives (one
+checksummed record per chunk, :mod:`rpmap.io.workfile`); an interrupted or failed run is continued
 from the writer's pending chunks (``--resume``). At most ``2 * n_jobs`` tasks are in flight
 (joblib's ``pre_dispatch``), so memory is bounded by the tasks, not by the grid.
 
 A task call covers several consecutive chunks, about ``TASK_POSES`` poses, so the per-task costs
 (pickling the robot and engine, joblib dispatch) stay small next to the work.
 
-Backends: ``"loky"`` (joblib's default, worker processes on this machine), ``"threading"`` (for
-tasks whose work is all in nogil compiled kernels: no worker start-up, no pickling) or ``"dask"``:
-the same tasks on a Dask distributed cluster through joblib's Dask backend (``pip install
-"rpmap[dask]"``), given the scheduler address (``tcp://host:8786``). Results come back in
-submission order for all, so the file is identical.
+Backends: ``"loky"`` (worker processes on this machine), ``"threading"`` (for tasks whose work
+is all in nogil compiled kernels: no worker start-up, no pickling) or ``"dask"``: the same tasks
+on a Dask distributed cluster through joblib's Dask backend (``pip install "rpmap[dask]"``),
+given the scheduler address (``tcp://host:8786``). Results come back in submission order for
+all, so the file is identical.
+
+Worker processes on Linux are **forked** from this process (a ``multiprocessing`` pool made
+before any thread of the run starts; the workers ignore SIGINT): they start in milliseconds with
+its modules imported and its kernels loaded (``warm_up`` runs first, once), where joblib's loky
+workers each start an interpreter and import rpmap, numpy and scipy again — about 1 s of both
+cores, measured, a tenth of a 20 s capacity map at ``-j 2``. The task reaches them by
+inheritance, not pickled. Elsewhere (or with ``RPMAP_NO_FORK=1``) they are loky's.
+
+BLAS threads: every task computes with :data:`BLAS_THREADS` (one) BLAS thread — the workers are
+the parallelism. Left alone, numpy's OpenBLAS starts a thread per core in every worker (and in
+the ``-j 1`` process), which oversubscribes the cores and spins between the small matrix
+products of the capacity and stiffness tasks: measured, 1.6x the CPU time per pose of one
+thread. Matrix products split rows and columns among threads, never the sums, so the results
+do not depend on it.
 """
 
 from __future__ import annotations
 
+import gc
+import itertools
+import multiprocessing
 import os
+import signal
 import sys
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar
 
 from rpmap.errors import RpmapError
@@ -39,6 +60,8 @@ DEFAULT_N_JOBS = 2
 TASK_POSES = 32768
 # Execution backends of the maps (as the user names them; "threading" is chosen by the job).
 BACKENDS = ("loky", "dask")
+# BLAS threads per worker (numpy's matrix products inside the tasks).
+BLAS_THREADS = 1
 
 R = TypeVar("R")
 R_contra = TypeVar("R_contra", contravariant=True)
@@ -63,7 +86,7 @@ class ChunkWriter(Protocol[R_contra]):
         ...
 
     def write_chunks(self, chunks: Sequence[R_contra]) -> None:
-        """Store the results of several chunks (flushed before they count as done)."""
+        """Store the results of several chunks (whole on disk before they count as done)."""
         ...
 
     def close(self) -> None:
@@ -71,8 +94,10 @@ class ChunkWriter(Protocol[R_contra]):
         ...
 
 
-def task_groups(pending: Sequence[int], chunk_size: int, n_jobs: int) -> list[list[int]]:
-    """Consecutive pending chunks grouped into tasks of about ``TASK_POSES`` poses.
+def task_groups(
+    pending: Sequence[int], chunk_size: int, n_jobs: int, task_poses: int = TASK_POSES
+) -> list[list[int]]:
+    """Consecutive pending chunks grouped into tasks of about ``task_poses`` poses.
 
     With few chunks, tasks are made smaller so every worker gets some (at least 2 per worker
     when there are enough chunks). With ``n_jobs == 1`` (in process, nothing to amortise) every
@@ -80,7 +105,7 @@ def task_groups(pending: Sequence[int], chunk_size: int, n_jobs: int) -> list[li
     """
     if n_jobs == 1:
         return [[int(k)] for k in pending]
-    per_task = max(1, TASK_POSES // max(1, chunk_size))
+    per_task = max(1, task_poses // max(1, chunk_size))
     balanced = max(1, len(pending) // max(1, 2 * n_jobs))
     per_task = min(per_task, balanced)
     return [list(pending[i : i + per_task]) for i in range(0, len(pending), per_task)]
@@ -117,21 +142,135 @@ def _worker_count(n_jobs: int, backend: str, client: Any) -> int:
     return n_jobs if n_jobs > 0 else max(1, os.cpu_count() or 1)
 
 
-def _run_tasks(tasks: Iterable[Any], n_jobs: int, backend: str) -> Iterator[Any]:
-    """Run joblib tasks, yielding their results in submission order."""
-    from joblib import Parallel, parallel_config
+@dataclass(frozen=True, eq=False)  # hashed by identity, as the tasks (joblib's dask backend)
+class _OneBlasThread:
+    """A task run with :data:`BLAS_THREADS` BLAS threads, wherever it runs (a Dask worker)."""
 
-    if backend == "dask":
+    task: Any
+
+    def __call__(self, chunk_indices: Sequence[int]) -> Any:
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(limits=BLAS_THREADS, user_api="blas"):
+            return self.task(chunk_indices)
+
+
+def _run_tasks(
+    task: Callable[[Sequence[int]], Any], groups: Sequence[Sequence[int]], n_jobs: int,
+    backend: str,
+) -> Iterator[Any]:
+    """Run ``task`` on every group of chunk indices, each with :data:`BLAS_THREADS` BLAS threads,
+    yielding lists of consecutive task results in submission order (what was ready: the forked
+    pool hands over every finished task at once, written together)."""
+    for result in _run_each(task, groups, n_jobs, backend):
+        yield result if isinstance(result, _Ready) else [result]
+
+
+class _Ready(list):
+    """Several consecutive task results (from :func:`_run_forked`)."""
+
+
+def _run_each(
+    task: Callable[[Sequence[int]], Any], groups: Sequence[Sequence[int]], n_jobs: int,
+    backend: str,
+) -> Iterator[Any]:
+    """The results of :func:`_run_tasks` one task at a time (the forked pool: _Ready lists)."""
+    from joblib import Parallel, delayed, parallel_config
+
+    if backend == "dask":  # limited in the task: the workers are other processes, elsewhere
+        limited = _OneBlasThread(task)
         with parallel_config(backend="dask", n_jobs=n_jobs if n_jobs > 1 else -1):
-            yield from Parallel(return_as="generator", pre_dispatch="2*n_jobs")(tasks)
+            yield from Parallel(return_as="generator", pre_dispatch="2*n_jobs")(
+                delayed(limited)(group) for group in groups
+            )
         return
-    if n_jobs == 1:  # in process: no pickling, no worker start-up
-        yield from Parallel(n_jobs=1, return_as="generator")(tasks)
+    tasks = (delayed(task)(group) for group in groups)
+    fork = _fork_context()
+    if n_jobs != 1 and backend != "threading" and fork is None:  # loky: in the workers' env
+        with parallel_config(backend="loky", inner_max_num_threads=BLAS_THREADS):
+            yield from Parallel(n_jobs=n_jobs, return_as="generator", pre_dispatch="2*n_jobs")(
+                tasks
+            )
         return
-    yield from Parallel(
-        n_jobs=n_jobs, return_as="generator", pre_dispatch="2*n_jobs",
-        backend="threading" if backend == "threading" else None,
-    )(tasks)
+    from threadpoolctl import threadpool_limits
+
+    # in this process (one thread, or threads sharing its BLAS), or inherited by the workers
+    # forked from it: limited here, once
+    with threadpool_limits(limits=BLAS_THREADS, user_api="blas"):
+        if n_jobs == 1:  # no pickling, no worker start-up
+            yield from Parallel(n_jobs=1, return_as="generator")(tasks)
+        elif backend == "threading":
+            yield from Parallel(
+                n_jobs=n_jobs, return_as="generator", pre_dispatch="2*n_jobs",
+                backend="threading",
+            )(tasks)
+        else:  # forked workers: they start with this process's modules and kernels loaded
+            yield from _run_forked(task, groups, n_jobs, fork)
+
+
+#: The task of the running _run_forked: the workers forked from this process find it here.
+_FORKED_TASK: Any = None
+
+
+def _call_forked(group: Sequence[int]) -> Any:
+    return _FORKED_TASK(group)
+
+
+def _run_forked(
+    task: Callable[[Sequence[int]], Any], groups: Sequence[Sequence[int]], n_jobs: int,
+    context: Any,
+) -> Iterator[Any]:
+    """``task`` of every group in ``n_jobs`` processes forked from this one, the results in
+    submission order (each time every finished one: a :class:`_Ready` list), at most
+    ``2 * n_jobs`` tasks in flight. The workers inherit the task (it is not pickled) and ignore
+    SIGINT (Ctrl-C interrupts this process, which ends them)."""
+    global _FORKED_TASK
+    if _FORKED_TASK is not None or context.current_process().daemon:  # inside a worker
+        yield from (_Ready([task(group)]) for group in groups)
+        return
+    _FORKED_TASK = task
+    # the objects so far out of the collector's sight: a worker's garbage collections would
+    # otherwise walk them all (numba's and scipy's registries) and write to every page holding
+    # one, copying what the fork shares
+    gc.freeze()
+    try:
+        pool = context.Pool(
+            n_jobs, initializer=signal.signal, initargs=(signal.SIGINT, signal.SIG_IGN)
+        )
+    finally:
+        _FORKED_TASK = None  # the forked workers keep their copy
+        gc.unfreeze()
+    try:
+        todo = iter(groups)
+        first = itertools.islice(todo, 2 * n_jobs)
+        in_flight = deque(pool.apply_async(_call_forked, (group,)) for group in first)
+        while in_flight:
+            ready = _Ready([in_flight.popleft().get()])
+            while in_flight and in_flight[0].ready():  # written together: one flush
+                ready.append(in_flight.popleft().get())
+            for group in itertools.islice(todo, len(ready)):  # the workers go on meanwhile
+                in_flight.append(pool.apply_async(_call_forked, (group,)))
+            yield ready
+        pool.close()
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+def forks_workers() -> bool:
+    """Whether worker processes are forked from this process (Linux, unless ``RPMAP_NO_FORK``)
+    rather than started as loky's interpreters."""
+    return _fork_context() is not None
+
+
+def _fork_context() -> Any:
+    """multiprocessing's "fork" context on Linux (workers forked from this process start at
+    once: no interpreter to start, nothing to import or load again), else None (loky)."""
+    if not sys.platform.startswith("linux") or os.environ.get("RPMAP_NO_FORK"):
+        return None
+    if "fork" not in multiprocessing.get_all_start_methods():  # pragma: no cover
+        return None
+    return multiprocessing.get_context("fork")
 
 
 @contextmanager
@@ -166,6 +305,7 @@ def run_chunks(
     backend: str = "loky",
     scheduler: str | None = None,
     threads: bool = False,
+    task_poses: int = TASK_POSES,
     warm_up: Callable[[], object] | None = None,
     progress: str | None = None,
     finish: Callable[[W], object],
@@ -181,10 +321,16 @@ def run_chunks(
         up. The writer's ``close()`` is called at the end whatever happens (the work file stays
         incomplete unless ``finish`` completed it).
     n_chunks, chunk_size
-        Chunks of the whole grid and poses per chunk (tasks group ~``TASK_POSES`` poses).
+        Chunks of the whole grid and poses per chunk.
+    task_poses
+        Poses per task (whole chunks, at least one): enough that a task's fixed costs (sending
+        it and its results, joblib's dispatch) stay small next to its work, few enough that
+        every worker gets several tasks — :data:`TASK_POSES` for the microseconds per pose of
+        the area maps, fewer for costlier poses.
     n_jobs
         Workers; results do not depend on it. With the dask backend, values > 1 limit the
-        tasks run at once; 1 or -1 use every worker thread of the cluster.
+        tasks run at once; 1 or -1 use every worker thread of the cluster. With loky, a job of
+        one task runs in this process (starting workers would cost more than it).
     backend, scheduler
         ``"loky"`` or ``"dask"`` (see :func:`check_backend`); the Dask scheduler address (None:
         a local cluster).
@@ -203,8 +349,6 @@ def run_chunks(
         Unknown backend, a scheduler without the dask backend, dask not installed, or a
         scheduler that cannot be reached.
     """
-    from joblib import delayed
-
     check_backend(backend, scheduler)
     client = _dask_client(scheduler) if backend == "dask" else None
     try:
@@ -214,14 +358,17 @@ def run_chunks(
             with _progress_bar(progress, n_chunks, n_chunks - len(pending)) as bar:
                 if pending:
                     workers = _worker_count(n_jobs, backend, client)
-                    groups = task_groups(pending, chunk_size, workers)
-                    local = backend
-                    if backend == "loky" and threads:
-                        local = "threading"
-                        if warm_up is not None:
+                    groups = task_groups(pending, chunk_size, workers, task_poses)
+                    local, jobs = backend, (workers if backend == "loky" else n_jobs)
+                    if backend == "loky" and len(groups) == 1:
+                        jobs = 1  # one task: in this process, no workers to start
+                    elif backend == "loky" and (threads or _fork_context() is not None):
+                        if threads:
+                            local = "threading"
+                        if warm_up is not None and jobs != 1:  # once, before threads or forks
                             warm_up()
-                    tasks = (delayed(task)(group) for group in groups)
-                    for chunks in _run_tasks(tasks, n_jobs, local):
+                    for ready in _run_tasks(task, groups, jobs, local):
+                        chunks = [chunk for result in ready for chunk in result]
                         writer.write_chunks(chunks)
                         if bar is not None:
                             bar.update(len(chunks))

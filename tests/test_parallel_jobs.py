@@ -1,0 +1,95 @@
+"""The chunk runner's parallel paths: one BLAS thread per task wherever it runs, a one-task job in
+this process, and a stiffness study in chunks equal to the study of all poses at once."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, fields
+
+import numpy as np
+import pytest
+
+from rpmap.jobs.runner import run_chunks
+from rpmap.jobs.stiffness import study_stiffness
+from rpmap.robot import load_robot
+from rpmap.stiffness.study import circle_poses, grid_poses, run_control_study
+from tests.conftest import ROOT
+
+
+@dataclass(frozen=True, eq=False)
+class BlasThreads:
+    """A task reporting, per chunk, the BLAS threads it ran with and its process id."""
+
+    def __call__(self, chunk_indices):
+        from threadpoolctl import threadpool_info
+
+        blas = [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
+        np.ones((64, 64)) @ np.ones((64, 64))  # BLAS loaded and used
+        return [(int(k), max(blas, default=1), os.getpid()) for k in chunk_indices]
+
+
+class Collect:
+    def __init__(self, n):
+        self.results = {}
+        self.n = n
+
+    @property
+    def pending_chunks(self):
+        return [k for k in range(self.n) if k not in self.results]
+
+    def write_chunks(self, chunks):
+        self.results.update({k: rest for k, *rest in chunks})
+
+    def close(self):
+        pass
+
+
+def _run(n_chunks, n_jobs):
+    writer = Collect(n_chunks)
+    run_chunks(
+        BlasThreads(), lambda: writer, n_chunks=n_chunks, chunk_size=1, n_jobs=n_jobs,
+        task_poses=1, finish=lambda w: None,
+    )  # fmt: skip
+    return writer.results
+
+
+@pytest.mark.parametrize("n_jobs", [1, 2])
+def test_tasks_compute_with_one_blas_thread(n_jobs):
+    results = _run(6, n_jobs)
+    assert sorted(results) == list(range(6))
+    assert {threads for threads, _ in results.values()} == {1}
+    if n_jobs == 2:  # in worker processes
+        assert os.getpid() not in {pid for _, pid in results.values()}
+
+
+def test_a_job_of_one_task_runs_in_this_process():
+    results = _run(1, 2)
+    assert results[0][1] == os.getpid()
+
+
+def _same(a, b):
+    if hasattr(a, "__dataclass_fields__"):
+        return all(_same(getattr(a, f.name), getattr(b, f.name)) for f in fields(a))
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True)
+    return a == b
+
+
+def test_stiffness_study_in_chunks_is_the_study_of_all_poses():
+    robot = load_robot(ROOT / "robots" / "planar_4rr.yaml")
+    poses = grid_poses(robot, ["x=0.05:0.45:9", "y=0.05:0.45:8"])
+    options = {"load": np.array([4.0, 4.0]), "direction": np.array([1.0, 2.0]), "n_directions": 3}
+    whole = run_control_study(robot, "max-directional", poses, **options)
+    assert whole.result.solved.sum() > 10
+    parallel = study_stiffness(robot, "max-directional", poses, n_jobs=2, chunk_size=5, **options)
+    assert _same(parallel, whole)
+    circle = circle_poses(robot, np.array([0.25, 0.25, 0.05, 40]))
+    whole = run_control_study(robot, "isotropic", circle, circle_load=10.0)
+    in_chunks = study_stiffness(robot, "isotropic", circle, n_jobs=1, chunk_size=7, circle_load=10.0)
+    assert _same(in_chunks, whole)
+
+
+def test_all_cores_when_n_jobs_is_minus_one():
+    results = _run(4, -1)
+    assert sorted(results) == list(range(4))
+    assert {threads for threads, _ in results.values()} == {1}
