@@ -532,7 +532,8 @@ def count_octapod_flops(P: int) -> dict:
     scale = float(np.max(bounds.T_max_eff))
     lo, hi = bounds.T_min / scale, bounds.T_max_eff / scale
     kin = counting(kk.kinematics_kernel)
-    null = counting(nk.nullspace_kernel)
+    bases = counting(nk.null_bases)  # the octapod's path: r = 2
+    decide = counting(nk.decide_r2)
     n, m = robot.n, robot.m
 
     def run(Xp):
@@ -546,10 +547,13 @@ def count_octapod_flops(P: int) -> dict:
             2.0 * LEG_SINGULARITY_TOLERANCE, CONDITIONING_SVD_BELOW, reachable, jac, cond)
         kin_ops = dict(OPS)
         bits = np.zeros((Q, 2**n // 8), dtype=np.uint8)
-        fallback = np.zeros(Q, dtype=np.bool_)
+        N = _counted_array(np.zeros((Q, n, n - m)))
+        proven = np.zeros(Q, dtype=np.bool_)
         OPS.update(dict.fromkeys(OPS, 0))
-        null(jac, _counted_array(lo), _counted_array(hi), BOX_RTOL, FAST_SIGMA_MIN,
-             QUICK_PROBE_WIDTH, MIN_PROBE_WIDTH, ANGLE_EPS, bits, fallback)
+        bases(jac, FAST_SIGMA_MIN, N, proven)
+        fallback = ~proven
+        decide(N, proven, _counted_array(lo), _counted_array(hi), BOX_RTOL, QUICK_PROBE_WIDTH,
+               MIN_PROBE_WIDTH, ANGLE_EPS, bits, fallback)
         return kin_ops, dict(OPS), reachable, jac, cond, bits, fallback
 
     k0, n0, *_ = run(X[:0])

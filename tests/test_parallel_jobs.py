@@ -93,3 +93,42 @@ def test_all_cores_when_n_jobs_is_minus_one():
     results = _run(4, -1)
     assert sorted(results) == list(range(4))
     assert {threads for threads, _ in results.values()} == {1}
+
+
+@pytest.mark.parametrize("n_threads", [1, 2])
+@pytest.mark.parametrize("start, stop", [(0, 2500), (300, 2500), (0, 1700), (1100, 2048)])
+def test_deflated_rows_read_back_as_h5py_writes_them(tmp_path, n_threads, start, stop):
+    """rpmap.io.base.write_deflated (chunks compressed in threads, written as stored) against
+    h5py's own gzip filter: the same values, whatever the rows' alignment with the chunks, the
+    grid's last (padded) chunk and all-zero chunks left unwritten included."""
+    import h5py
+
+    from rpmap.io.base import ordered_map, write_deflated
+
+    rng = np.random.default_rng(start + stop)
+    margin = rng.normal(size=(2500, 64)).astype(np.float32)
+    margin[rng.random(margin.shape) < 0.1] = np.nan
+    bits = (rng.random((2500, 8)) < 0.02).astype(np.uint8) * 255
+    bits[:1024] = 0  # whole zero chunks
+    files = {}
+    for how in ("h5py", "deflated"):
+        files[how] = tmp_path / f"{how}.h5"
+        with h5py.File(files[how], "w") as f, ordered_map(n_threads) as run_all:
+            m = f.create_dataset("m", shape=margin.shape, dtype=np.float32, chunks=(256, 64),
+                                 fillvalue=np.nan, compression="gzip", compression_opts=4)  # fmt: skip
+            b = f.create_dataset("b", shape=bits.shape, dtype=np.uint8, chunks=(512, 8),
+                                 compression="gzip", compression_opts=1)  # fmt: skip
+            for ds, values, level, skip in ((m, margin, 4, False), (b, bits, 1, True)):
+                parts = [(0, start), (start, stop), (stop, values.shape[0])]
+                for a, z in parts:
+                    if z <= a:
+                        continue
+                    if how == "h5py":
+                        ds[a:z] = values[a:z]
+                    else:
+                        write_deflated(ds, a, values[a:z], run_all, level, skip_zero=skip)
+    with h5py.File(files["h5py"], "r") as f, h5py.File(files["deflated"], "r") as g:
+        assert np.array_equal(f["m"][()], g["m"][()], equal_nan=True)
+        assert np.array_equal(g["m"][()], margin, equal_nan=True)
+        assert np.array_equal(f["b"][()], g["b"][()])
+        assert np.array_equal(g["b"][()], bits)

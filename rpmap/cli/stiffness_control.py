@@ -14,7 +14,7 @@ from rpmap.cli.common import (
 )
 from rpmap.cli.stiffness_poses import choose_poses, parse_gear_ratio, with_pose_options
 from rpmap.inputfile import read_yaml_file
-from rpmap.limits import MAX_DIRECTIONS
+from rpmap.limits import MAX_DIRECTIONS, MAX_JOBS
 from rpmap.outputfile import check_outputs
 
 
@@ -161,7 +161,7 @@ def load_config(ctx: click.Context, param: click.Parameter, value: str | None) -
 @click.option(
     "-j",
     "--jobs",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_JOBS),
     default=2,
     show_default=True,
     help="Worker processes solving chunks of the poses; the result is the same for any number.",

@@ -7,6 +7,8 @@ from collections.abc import Iterable
 
 import click
 
+from rpmap.limits import MAX_JOBS
+
 
 def compile_notice(groups: Iterable[str], quiet: bool = False) -> float:
     """Print the compile notice on stderr (unless ``quiet``) when a kernel of ``groups`` is cold;
@@ -31,7 +33,7 @@ def compile_notice(groups: Iterable[str], quiet: bool = False) -> float:
 @click.option(
     "-j",
     "--jobs",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_JOBS),
     default=1,
     show_default=True,
     help="Processes compiling at once (at most the number of cores): faster on idle cores, more "

@@ -56,9 +56,7 @@ import math
 import os
 import sys
 import zlib
-from collections import deque
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -89,6 +87,7 @@ from rpmap.io.base import (
     new_file,
     open_result,
     open_stored,
+    ordered_map,
     partial_path,
     plain_attrs,
     publish,
@@ -98,6 +97,7 @@ from rpmap.io.base import (
     tmp_path,
     utc_now,
     variable_attrs,
+    write_deflated,
     write_grid,
 )
 from rpmap.io.capacity import LONG_NAMES as CAPACITY_LONG_NAMES
@@ -411,7 +411,7 @@ class MapWriter:
         tmp = tmp_path(self.out_path)
         cache = 4 * bits_layout["chunks"][0] * B if bits_layout else 2**20
         # a failed write: OUT.tmp is removed, the work file stays, to finalize again (--resume)
-        with new_file(tmp, rdcc_nbytes=cache, rdcc_w0=1.0) as out, _ordered_map(
+        with new_file(tmp, rdcc_nbytes=cache, rdcc_w0=1.0) as out, ordered_map(
             n_threads
         ) as run_all:
             for key, value in _root_attrs(h).items():
@@ -465,7 +465,7 @@ class MapWriter:
                 ).reshape(slab_shape)
                 del reachable, singular
                 if h.capacity is not None:
-                    _copy_capacity_rows(src, out, a, b, S)
+                    _copy_capacity_rows(src, out, a, b, S, run_all)
                 undecided_slab = _read_bits(src.field("undecided"), a, b)
                 undecided_count += _bit_counts(undecided_slab, S)
                 _write_bits(undecided_ds, a, undecided_slab, run_all)
@@ -691,37 +691,6 @@ def _deflate_labels(labels: np.ndarray, n_areas: int, chunk_poses: int) -> tuple
     return sizes, zlib.compress(shuffled, LABELS_COMPRESSION_LEVEL)
 
 
-class _ordered_map:
-    """``with _ordered_map(n) as run_all: run_all(fn, items)`` yields fn(item) in order, computed by
-    ``n`` threads (a few items ahead, so memory stays bounded); in this thread when n ≤ 1."""
-
-    def __init__(self, n_threads: int) -> None:
-        self.n_threads = max(1, int(n_threads))
-        self._pool = None
-
-    def __enter__(self):
-        if self.n_threads > 1:
-            self._pool = ThreadPoolExecutor(self.n_threads)
-        return self.run_all
-
-    def __exit__(self, *exc) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-
-    def run_all(self, fn, items):
-        if self._pool is None:
-            yield from map(fn, items)
-            return
-        pending: deque = deque()
-        for item in items:
-            pending.append(self._pool.submit(fn, item))
-            if len(pending) >= 2 * self.n_threads:
-                yield pending.popleft().result()
-        while pending:
-            yield pending.popleft().result()
-
-
 def _sign_columns(packed: np.ndarray, signs: Sequence[int]) -> tuple[dict[int, int], np.ndarray]:
     """The byte columns of ``packed`` (P, B) holding the bits of ``signs``, each contiguous:
     ({byte: row of columns}, columns (n_bytes, P) uint8); sign k is bit k % 8 of its row."""
@@ -738,13 +707,15 @@ CAPACITY_COPY_BYTES = 2**25
 CAPACITY_ROWS = ("margin", "best_sign", "best_margin")
 
 
-def _copy_capacity_rows(src: WorkFile, out: h5py.File, start: int, stop: int, S: int) -> None:
+def _copy_capacity_rows(
+    src: WorkFile, out: h5py.File, start: int, stop: int, S: int, run_all
+) -> None:
     """The /capacity rows [start, stop) from the work file's records, in pieces of at most
-    :data:`CAPACITY_COPY_BYTES` of margins."""
+    :data:`CAPACITY_COPY_BYTES` of margins (compressed by ``run_all``)."""
     step = max(1, CAPACITY_COPY_BYTES // (4 * max(1, S)))
     for a in range(start, stop, step):
         b = min(stop, a + step)
-        write_capacity_rows(out, a, {k: src.read(k, a, b) for k in CAPACITY_ROWS})
+        write_capacity_rows(out, a, {k: src.read(k, a, b) for k in CAPACITY_ROWS}, run_all)
 
 
 def _read_bits(ds, start: int, stop: int) -> np.ndarray:
@@ -753,38 +724,9 @@ def _read_bits(ds, start: int, stop: int) -> np.ndarray:
 
 
 def _write_bits(ds, start: int, packed: np.ndarray, run_all) -> None:
-    """Write rows [start, start + len(packed)) of a final bit table (P, B) with gzip chunks.
-
-    The HDF5 chunks lying wholly in these rows are compressed by ``run_all`` (threads) and
-    written as they are stored (all-zero chunks are left unwritten: they read as the fill value
-    0); the rows of a chunk shared with the previous or next slab go through h5py (the file's
-    chunk cache keeps that chunk until it is complete).
-    """
-    P = ds.shape[0]
-    stop = start + packed.shape[0]
-    c = ds.chunks[0]
-    first = -(-start // c)
-    last = -(-P // c) if stop == P else stop // c
-    if last <= first:
-        ds[start:stop] = packed
-        return
-    a, b = first * c, min(last * c, P)
-    if start < a:
-        ds[start:a] = packed[: a - start]
-    if b < stop:
-        ds[b:stop] = packed[b - start :]
-
-    def deflate(j: int) -> bytes | None:
-        rows = packed[j * c - start : min((j + 1) * c, P) - start]
-        if not rows.any():
-            return None
-        if rows.shape[0] < c:
-            rows = np.concatenate([rows, np.zeros((c - rows.shape[0], rows.shape[1]), np.uint8)])
-        return zlib.compress(np.ascontiguousarray(rows).data, BITS_COMPRESSION_LEVEL)
-
-    for j, blob in zip(range(first, last), run_all(deflate, range(first, last)), strict=True):
-        if blob is not None:
-            ds.id.write_direct_chunk((j * c, 0), blob)
+    """Write rows [start, start + len(packed)) of a final bit table (P, B): its gzip chunks
+    compressed by ``run_all`` (threads), all-zero chunks left unwritten (fill value 0)."""
+    write_deflated(ds, start, packed, run_all, BITS_COMPRESSION_LEVEL, skip_zero=True)
 
 
 def _bits_layout(shape: tuple[int, int]) -> dict[str, Any]:

@@ -52,7 +52,10 @@ import datetime as _dt
 import io
 import math
 import os
-from collections.abc import Iterator, Mapping, Sequence
+import zlib
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -817,3 +820,81 @@ __all__ = [
     "write_grid",
     "write_result",
 ]
+
+
+class ordered_map:
+    """``with ordered_map(n) as run_all: run_all(fn, items)`` yields fn(item) in order, computed by
+    ``n`` threads (a few items ahead, so memory stays bounded); in this thread when n ≤ 1."""
+
+    def __init__(self, n_threads: int) -> None:
+        self.n_threads = max(1, int(n_threads))
+        self._pool: ThreadPoolExecutor | None = None
+
+    def __enter__(self) -> Callable[[Callable[[Any], Any], Iterable[Any]], Iterator[Any]]:
+        if self.n_threads > 1:
+            self._pool = ThreadPoolExecutor(self.n_threads)
+        return self.run_all
+
+    def __exit__(self, *exc: object) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def run_all(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        if self._pool is None:
+            yield from map(fn, items)
+            return
+        pending: deque = deque()
+        for item in items:
+            pending.append(self._pool.submit(fn, item))
+            if len(pending) >= 2 * self.n_threads:
+                yield pending.popleft().result()
+        while pending:
+            yield pending.popleft().result()
+
+
+def write_deflated(
+    ds: h5py.Dataset,
+    start: int,
+    values: np.ndarray,
+    run_all: Callable[[Callable[[Any], Any], Iterable[Any]], Iterator[Any]],
+    level: int,
+    skip_zero: bool = False,
+) -> None:
+    """Write rows [start, start + len(values)) of the gzip-chunked dataset ``ds`` (P, ...).
+
+    The HDF5 chunks lying wholly in these rows are compressed by ``run_all`` (threads: zlib
+    releases the GIL, where h5py's own filter runs one chunk at a time) at ``level`` — the
+    dataset's gzip level, no other filter — and written as they are stored; the grid's last chunk
+    is padded with the dataset's fill value, as HDF5 pads it. ``skip_zero``: all-zero chunks are
+    left unwritten (they read as a fill value of 0). The rows of a chunk shared with the rows
+    before or after go through h5py (the file's chunk cache keeps that chunk until it is complete).
+    """
+    P = ds.shape[0]
+    stop = start + values.shape[0]
+    c = ds.chunks[0]
+    first = -(-start // c)
+    last = -(-P // c) if stop == P else stop // c
+    if last <= first:
+        ds[start:stop] = values
+        return
+    a, b = first * c, min(last * c, P)
+    if start < a:
+        ds[start:a] = values[: a - start]
+    if b < stop:
+        ds[b:stop] = values[b - start :]
+    fill = np.asarray(ds.fillvalue, dtype=ds.dtype)
+
+    def deflate(j: int) -> bytes | None:
+        rows = values[j * c - start : min((j + 1) * c, P) - start]
+        if skip_zero and not rows.any():
+            return None
+        rows = np.ascontiguousarray(rows, dtype=ds.dtype)
+        if rows.shape[0] < c:
+            pad = np.full((c - rows.shape[0], *rows.shape[1:]), fill, dtype=ds.dtype)
+            rows = np.concatenate([rows, pad])
+        return zlib.compress(rows.data, level)
+
+    for j, blob in zip(range(first, last), run_all(deflate, range(first, last)), strict=True):
+        if blob is not None:
+            ds.id.write_direct_chunk((j * c,) + (0,) * (ds.ndim - 1), blob)

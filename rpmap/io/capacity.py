@@ -65,6 +65,7 @@ from rpmap.io.base import (
     new_file,
     open_result,
     open_stored,
+    ordered_map,
     partial_path,
     plain_attrs,
     publish,
@@ -76,6 +77,7 @@ from rpmap.io.base import (
     tmp_path,
     utc_now,
     variable_attrs,
+    write_deflated,
     write_grid,
 )
 from rpmap.io.workfile import Field, WorkFile, estimate_bytes
@@ -85,6 +87,8 @@ FORMAT = KINDS["capacity"].format
 FORMAT_VERSION = KINDS["capacity"].version
 #: Rows of /capacity/margin per HDF5 chunk (at most; fewer for many sign vectors).
 MARGIN_CHUNK_ENTRIES = 1 << 18
+#: gzip level of /capacity/margin (h5py's default for ``compression="gzip"``).
+MARGIN_COMPRESSION_LEVEL = 4
 
 
 #: ``long_name`` of every dataset of a capacity file (and of the /capacity group of a map).
@@ -127,6 +131,7 @@ def create_capacity_group(f: Any, n_poses: int, n_signs: int, attrs: dict[str, A
         chunks=(rows, int(n_signs)) if n_poses else None,
         fillvalue=np.nan,
         compression="gzip" if n_poses else None,
+        compression_opts=MARGIN_COMPRESSION_LEVEL if n_poses else None,
     )
     set_attrs(d, attrs, _json_dict)
     unit = str(attrs.get("unit", ""))
@@ -142,11 +147,22 @@ def create_capacity_group(f: Any, n_poses: int, n_signs: int, attrs: dict[str, A
     attach_dimensions(bm, ("pose",))
 
 
-def write_capacity_rows(f: Any, start: int, chunk: dict[str, np.ndarray]) -> None:
+def write_capacity_rows(
+    f: Any, start: int, chunk: dict[str, np.ndarray], run_all: Any = None
+) -> None:
     """Write the rows [start, start + len) of /capacity from ``chunk`` (see
-    :func:`rpmap.capacity.capacity_for_chunk`: margin (p, S), best_sign (p,), best_margin (p,))."""
+    :func:`rpmap.capacity.capacity_for_chunk`: margin (p, S), best_sign (p,), best_margin (p,)).
+
+    ``run_all`` (:class:`rpmap.io.base.ordered_map`): the margins' whole gzip chunks are
+    compressed by it, in threads (:func:`rpmap.io.base.write_deflated`) — the same values, and
+    the finalize of a large map is not held to one core by h5py's one-chunk-at-a-time filter."""
     stop = int(start) + int(chunk["margin"].shape[0])
-    f["capacity/margin"][start:stop] = np.asarray(chunk["margin"], dtype=np.float32)
+    margin = np.asarray(chunk["margin"], dtype=np.float32)
+    d = f["capacity/margin"]
+    if run_all is None or d.chunks is None:
+        d[start:stop] = margin
+    else:
+        write_deflated(d, int(start), margin, run_all, MARGIN_COMPRESSION_LEVEL)
     f["capacity/best_sign"][start:stop] = np.asarray(chunk["best_sign"], dtype=np.int32)
     f["capacity/best_margin"][start:stop] = np.asarray(chunk["best_margin"], dtype=np.float32)
 
@@ -276,10 +292,11 @@ class CapacityWriter:
         except ValueError as e:
             raise ResultFileError(f"{self.partial}: {e}") from e
 
-    def finalize(self) -> Path:
+    def finalize(self, n_threads: int = 1) -> Path:
         """Write the capacity file as ``OUT.tmp`` from the work file, rename it to OUT, then
         remove the work file (a failure on the way leaves the work file to finish with
-        --resume).
+        --resume). ``n_threads`` compress the margins (the run's ``-j``; the file is the same
+        for any number).
 
         Raises
         ------
@@ -295,7 +312,7 @@ class CapacityWriter:
         lay = self._layout
         work = self._work
         tmp = tmp_path(self.path)
-        with new_file(tmp) as f:
+        with new_file(tmp) as f, ordered_map(n_threads) as run_all:
             start_result(f, "capacity")
             f.attrs["started"] = self.started
             f.attrs["created"] = self.started
@@ -315,7 +332,8 @@ class CapacityWriter:
             step = max(1, COPY_BYTES // (4 * max(1, S)))
             for a in range(0, lay.n_poses, step):
                 b = min(lay.n_poses, a + step)
-                write_capacity_rows(f, a, {k: work.read(k, a, b) for k in CAPACITY_ROWS})
+                rows = {k: work.read(k, a, b) for k in CAPACITY_ROWS}
+                write_capacity_rows(f, a, rows, run_all)
             grid_dims = tuple(a.name for a in lay.axes)
             for name in WORK_DATASETS:
                 values = work.read(name, 0, lay.n_poses).reshape(lay.shape)

@@ -207,6 +207,8 @@ def map_capacity(
         scheduler=scheduler,
         task_poses=capacity_task_poses(n, m),
         progress=f"{robot.name} capacity" if progress else None,
-        finish=CapacityWriter.finalize,
+        finish=lambda writer: writer.finalize(
+            n_threads=n_jobs if n_jobs > 0 else (os.cpu_count() or 1)
+        ),
     )
     return read_capacity(out_path)

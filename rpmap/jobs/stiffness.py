@@ -20,6 +20,7 @@ import numpy as np
 from rpmap.grid import poses_of_chunk
 from rpmap.jobs.runner import DEFAULT_N_JOBS, run_chunks
 from rpmap.robot import Robot
+from rpmap.stiffness.matrices import check_directions
 from rpmap.stiffness.study import ControlStudy, PoseSet, run_control_study
 from rpmap.stiffness.tasks import StiffnessTaskResult
 
@@ -155,6 +156,9 @@ def study_stiffness(
         any worker starts).
     """
     P = len(pose_set.poses)
+    for option, key in (("--directions", "n_directions"), ("--sweep", "n_sweep")):
+        if options.get(key):  # the whole study's K_S table, not a chunk's
+            check_directions(P, int(options[key]), option)
     size = study_chunk_size(task, options.get("n_sweep")) if chunk_size is None else chunk_size
     if size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {size}")
