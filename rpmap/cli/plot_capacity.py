@@ -5,10 +5,8 @@ from __future__ import annotations
 import math
 
 import click
-import numpy as np
 
 from rpmap.errors import PoseError
-from rpmap.signs import fixed_signs_text
 
 
 def _parse_at(texts: tuple[str, ...]) -> dict[str, float]:
@@ -81,7 +79,7 @@ def capacity(result_file: str, sign_text: str, at_texts: tuple[str, ...], output
     """
     from rpmap.io.capacity import read_capacity
     from rpmap.outputfile import check_outputs
-    from rpmap.plotting import save_figure
+    from rpmap.plotting import fixed_signs_note, save_figure
     from rpmap.plotting.capacity import draw_capacity_map, slice_grid
 
     check_outputs({"FILE.h5": result_file}, {"-o": output})
@@ -94,10 +92,7 @@ def capacity(result_file: str, sign_text: str, at_texts: tuple[str, ...], output
     if load.get("F") is not None and any(load["F"]):
         load_note = f", F = [{', '.join(f'{v:g}' for v in load['F'])}]"
     where = f" ({', '.join(notes)})" if notes else ""
-    robot = cf.attrs.get("robot_name", "")
-    fixed = cf.attrs.get("fixed_signs")
-    if fixed is not None and np.any(fixed):
-        robot += f" (fixed signs {fixed_signs_text(fixed)})"
+    robot = cf.attrs.get("robot_name", "") + fixed_signs_note(cf.attrs)
     if k is None:
         values = cf.best_margin[index]
         title = f"{robot}: best capacity margin{load_note}{where}"

@@ -238,6 +238,7 @@ def simulate(
         "coordinates": list(robot.coordinates),
         "T_min": np.broadcast_to(float(t_min), (robot.n,)),
         "T_max": np.broadcast_to(np.asarray(T_max, dtype=float), (robot.n,)),
+        "fixed_signs": np.asarray(robot.fixed_signs, dtype=np.int8),
         **result_attributes(result),
     }
     out = Path(output) if output else Path(Path(cycle_file).stem + ".simulation.h5")

@@ -99,6 +99,7 @@ def design_robot(
         "method": "differential_evolution" if len(spec.objectives) == 1 else "nsga2",
         "population": population_size(spec, popsize), "best": int(result.best),
         "lower": spec.lower, "upper": spec.upper,
+        "fixed_signs": np.asarray(robot.fixed_signs, dtype=np.int8),  # of the best design
     }
     names = {"parameters": spec.names, "objectives": spec.objectives, "constraints": CONSTRAINTS}
     write_design_file(

@@ -19,7 +19,9 @@ coordinate variable ``/variable``, the grid's coordinate variables; every datase
 
 Root attributes: the base's, ``robot_name``, ``robot_path`` (the design file), ``robot_yaml`` (the
 design file's text), ``best_robot_yaml`` (the best design's robot file), ``method``, ``seed``,
-``best`` (row of the best design, a level-1 row), ``lower``, ``upper`` (V,) the search box.
+``best`` (row of the best design, a level-1 row), ``lower``, ``upper`` (V,) the search box,
+``fixed_signs`` (n,) int8 the best design's fixed drive signs (+1 / -1 fixed, 0 free; files of
+rpmap before fixed signs lack it).
 
 While a run goes on every evaluation is appended to the journal ``OUT.journal`` (JSON lines:
 a header with the design text and the search settings, then one line per design); ``--resume``

@@ -22,8 +22,9 @@ the dimension ``/no_contact/interval`` (E); each dataset's dimensions in :data:`
 Root attributes: format, format_version, rpmap_version, robot_name, robot_path, robot_yaml,
 cycle_path, cycle_text, command, coordinates, distribution, sign ('+-' string of rpmap's T_a
 signs, "" for min-norm), gear_ratio, motor_inertia, backlash (rad or m), stiffness, damping,
-options and summary (JSON), T_min, T_max, started, finished, complete (False until the file is
-closed; written as OUTPUT.partial and renamed).
+options and summary (JSON), T_min, T_max, fixed_signs (n,) int8 (+1 / -1 where a drive's sign is
+fixed, 0 free; files of rpmap before fixed signs lack it), started, finished, complete (False
+until the file is closed; written as OUTPUT.partial and renamed).
 """
 
 from __future__ import annotations

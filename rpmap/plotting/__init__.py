@@ -2,12 +2,27 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from rpmap.errors import RpmapError
 from rpmap.outputfile import atomic_output
+from rpmap.signs import fixed_signs_text
 
 FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+def fixed_signs_note(attrs: Mapping[str, Any]) -> str:
+    """``" (fixed signs ++*)"`` when a result file's root attributes ``attrs`` name fixed drive
+    signs (``fixed_signs`` (n,) int8 with a nonzero entry; '*' marks a free drive), else ``""``:
+    what every figure's title adds to the robot's name."""
+    fixed = attrs.get("fixed_signs")
+    if fixed is None or not np.any(fixed):
+        return ""
+    return f" (fixed signs {fixed_signs_text(fixed)})"
 
 
 def new_figure(*args, **kwargs):

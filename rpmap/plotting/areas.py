@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rpmap.errors import PoseError, RpmapError
-from rpmap.plotting import new_figure
+from rpmap.plotting import fixed_signs_note, new_figure
 from rpmap.plotting.map_slice import (
     MAX_PANELS,
     POSITION_COLUMNS,
@@ -42,7 +42,7 @@ from rpmap.plotting.map_slice import (
     select_slice,
 )
 from rpmap.robot.loader import load_robot_text
-from rpmap.signs import fixed_signs_text, parse_sign
+from rpmap.signs import parse_sign
 
 if TYPE_CHECKING:
     from matplotlib.artist import Artist
@@ -433,11 +433,7 @@ def _area_count(n: int) -> str:
 
 def _map_title(mf) -> str:
     """The robot's name, and its fixed drive signs when it has any ('*' free)."""
-    title = str(mf.attrs.get("robot_name", mf.path.stem))
-    fixed = mf.attrs.get("fixed_signs")
-    if fixed is not None and np.any(fixed):
-        title += f" (fixed signs {fixed_signs_text(fixed)})"
-    return title
+    return str(mf.attrs.get("robot_name", mf.path.stem)) + fixed_signs_note(mf.attrs)
 
 
 # ---------------------------------------------------------------------------------------------

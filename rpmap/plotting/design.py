@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rpmap.plotting import new_figure, save_figure
+from rpmap.plotting import fixed_signs_note, new_figure, save_figure
 
 #: Designs drawn in the parameter panel.
 N_BEST = 8
@@ -77,7 +77,8 @@ def plot_design(df, path: str | Path) -> Path:
     ax.set_title(f"the best {len(rows)} feasible designs")
     ax.legend(fontsize=8)
     fig.suptitle(
-        f"{df.attrs.get('robot_name', '')}: {df.attrs.get('method', '')}, seed {df.attrs.get('seed', '')}, "
+        f"{df.attrs.get('robot_name', '')}{fixed_signs_note(df.attrs)}: "
+        f"{df.attrs.get('method', '')}, seed {df.attrs.get('seed', '')}, "
         f"{df.parameters.shape[0]} designs"
     )
     return save_figure(fig, path)

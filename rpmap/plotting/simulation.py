@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rpmap.plotting import new_figure, save_figure
+from rpmap.plotting import fixed_signs_note, new_figure, save_figure
 
 #: Shading of the intervals without contact.
 NO_CONTACT_COLOUR = "tab:red"
@@ -47,7 +47,8 @@ def plot_simulation(sf, path: str | Path) -> Path:
     lost = np.asarray(s["lost_contacts"], dtype=int)
     sign = sf.attrs.get("sign", "")
     ax.set_title(
-        f"{sf.attrs.get('robot_name', '')}: {sf.attrs.get('distribution', '')}"
+        f"{sf.attrs.get('robot_name', '')}{fixed_signs_note(sf.attrs)}: "
+        f"{sf.attrs.get('distribution', '')}"
         + (f" s = {sign}" if sign else "")
         + f", backlash {_play(sf)}: "
         f"rms error {1e6 * s['rms_error_m']:.3g} µm, lost contacts {int(lost.sum())}",

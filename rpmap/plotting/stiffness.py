@@ -15,7 +15,7 @@ import numpy as np
 
 from rpmap.errors import ResultFileError
 from rpmap.io.stiffness import StiffnessFile
-from rpmap.plotting import new_figure, save_figure
+from rpmap.plotting import fixed_signs_note, new_figure, save_figure
 
 #: Active and passive stiffness differ by orders of magnitude when their ratio exceeds this:
 #: the map then uses logarithmic colour scales.
@@ -83,7 +83,7 @@ def plot_stiffness_map(sf: StiffnessFile, out: str | Path, entry: tuple[int, int
         ax.set_ylabel(f"{names[1]} [m]")
         ax.set_aspect("equal")
     fig.suptitle(
-        f"{sf.attrs.get('robot_name', '')}: task {sf.attrs.get('task')} "
+        f"{sf.attrs.get('robot_name', '')}{fixed_signs_note(sf.attrs)}: task {sf.attrs.get('task')} "
         f"(conditions on {sf.attrs.get('condition_on')} stiffness); grey: no solution",
         fontsize=10,
     )
@@ -130,7 +130,7 @@ def plot_directional_surface(sf: StiffnessFile, out: str | Path) -> Path:
     ax.set_zlabel("K_S [N/m]")
     what = "K_S of the solution" if surface_key == "directional/K_S" else "maximised K_S"
     ax.set_title(
-        f"{sf.attrs.get('robot_name', '')}: {what}; thick lines: maximised along the task's "
+        f"{sf.attrs.get('robot_name', '')}{fixed_signs_note(sf.attrs)}: {what}; thick lines: maximised along the task's "
         "direction",
         fontsize=9,
     )

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rpmap.plotting import new_figure, save_figure
+from rpmap.plotting import fixed_signs_note, new_figure, save_figure
 from rpmap.signs import parse_sign
 
 #: Colours of the map panel: the area used, other good poses of the sign vector, masked poses.
@@ -68,7 +68,8 @@ def plot_drive_forces(
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("point index" if quasi else "t [s]")
     sign = tf.attrs.get("sign", "")
-    title = f"{tf.attrs.get('robot_name', '')}: drive forces, s = {sign or '(switching)'}"
+    robot = f"{tf.attrs.get('robot_name', '')}{fixed_signs_note(tf.attrs)}"
+    title = f"{robot}: drive forces, s = {sign or '(switching)'}"
     axes[0].set_title(title)
     # background shading where the sign vector changes
     idx = tf.arrays["sign_index"]
