@@ -22,7 +22,7 @@ from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import load_robot, load_robot_text
 from rpmap.signs import admissible_indices, admissible_mask, sign_matrix
 from rpmap.stiffness.matrices import passive_stiffness
-from tests.conftest import ROBOTS
+from tests.conftest import ROBOTS, ROOT
 
 G = 9.81
 
@@ -416,3 +416,131 @@ def test_trajectory_refuses_a_sign_vector_against_the_fixed_signs(tmp_path):
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 2
     assert "disagrees with the fixed drive signs ++++" in result.output
+
+
+# --- files and figures name the fixed drives -----------------------------------------------------
+
+
+def fixed_planar_4rr(tmp_path: Path) -> Path:
+    """planar_4rr with drive 1 fixed to '-' and drive 3 to '+': 4 of its 16 sign vectors are
+    admissible, 4 of its 8 canonical tests are needed."""
+    text = (ROBOTS / "planar_4rr.yaml").read_text()
+    legs = text.split("  - {kind: rotary,")
+    assert len(legs) == 5
+    legs[1] = " sign: -1," + legs[1]
+    legs[3] = " sign: 1," + legs[3]
+    path = tmp_path / "planar_4rr_fixed.yaml"
+    path.write_text("  - {kind: rotary,".join(legs))
+    assert load_robot(path).fixed_signs.tolist() == [-1, 0, 1, 0]
+    return path
+
+
+class CaptureFigure:
+    """Replaces a plotting module's save_figure: keeps the figure, writes nothing."""
+
+    def __init__(self, monkeypatch, module):
+        self.figure = None
+
+        def keep(fig, path, dpi=120):
+            self.figure = fig
+            return Path(path)
+
+        monkeypatch.setattr(module, "save_figure", keep)
+
+    def titles(self) -> list[str]:
+        texts = [ax.get_title() for ax in self.figure.axes] + [self.figure.get_suptitle()]
+        return [t for t in texts if t]
+
+
+def test_fixed_signs_note():
+    from rpmap.plotting import fixed_signs_note
+
+    assert fixed_signs_note({"fixed_signs": np.array([1, 0, -1], dtype=np.int8)}) == (
+        " (fixed signs +*-)"
+    )
+    assert fixed_signs_note({"fixed_signs": np.zeros(3, dtype=np.int8)}) == ""
+    assert fixed_signs_note({}) == ""  # files written before fixed signs
+
+
+def test_trajectory_plot_names_the_fixed_drives(tmp_path, monkeypatch):
+    import rpmap.plotting.trajectory as module
+    from rpmap.io.trajectory import read_trajectory_file
+
+    cycle = tmp_path / "circle.yaml"
+    cycle.write_text(
+        "circle:\n  center: {x: 1.0, y: 0.75}\n  radius: 0.2\n  points: 8\n"
+        "load: {constant: [0.0, -19.62, 0.0]}\n"
+    )
+    out = tmp_path / "t.h5"
+    invoke(["trajectory", ROBOTS / "planar_cable4.yaml", cycle, "-o", out])
+    invoke(["plot", "trajectory", out, "-o", tmp_path / "t.png"])
+    assert (tmp_path / "t.png").stat().st_size > 1000
+    capture = CaptureFigure(monkeypatch, module)
+    module.plot_drive_forces(read_trajectory_file(out), tmp_path / "x.png")
+    assert "planar_cable4 (fixed signs ++++): drive forces, s = ++++" in capture.titles()
+
+
+def test_stiffness_plots_name_the_fixed_drives(tmp_path, monkeypatch):
+    import rpmap.plotting.stiffness as module
+    from rpmap.io.stiffness import read_stiffness_file
+
+    out = tmp_path / "s.h5"
+    invoke(["stiffness", "control", fixed_planar_4rr(tmp_path), "--task", "max-k11",
+            "--load", "4,4", "--grid", "x=0.0:0.5:6", "--grid", "y=0.0:0.5:5", "-o", out])  # fmt: skip
+    sf = read_stiffness_file(out)
+    assert sf.attrs["fixed_signs"].tolist() == [-1, 0, 1, 0]
+    invoke(["plot", "stiffness", out, "-o", tmp_path / "s.png"])
+    capture = CaptureFigure(monkeypatch, module)
+    module.plot_stiffness_map(sf, tmp_path / "x.png")
+    title = "planar_4rr (fixed signs -*+*): task max-k11"
+    assert any(t.startswith(title) for t in capture.titles())
+
+
+def test_simulation_file_and_plot_name_the_fixed_drives(tmp_path, monkeypatch):
+    import rpmap.plotting.simulation as module
+    from rpmap.io.simulation import read_simulation_file
+
+    text = (ROBOTS / "crosshead.yaml").read_text()
+    fixed = text.replace("  - kind: rotary\n", "  - kind: rotary\n    sign: -1\n", 1)
+    assert fixed != text
+    paths = {}
+    for name, robot_text in (("free", text), ("fixed", fixed)):
+        robot_path = tmp_path / f"{name}.yaml"
+        robot_path.write_text(robot_text)
+        paths[name] = tmp_path / f"{name}.simulation.h5"
+        invoke(["simulate", robot_path, ROOT / "configs" / "crosshead_cycle.yaml", "--sign", "-+-+",
+                "--start", 0.9, "--duration", 0.01, "-o", paths[name]])  # fmt: skip
+    free, held = read_simulation_file(paths["free"]), read_simulation_file(paths["fixed"])
+    assert free.attrs["fixed_signs"].tolist() == [0, 0, 0, 0]
+    assert held.attrs["fixed_signs"].tolist() == [-1, 0, 0, 0]
+    np.testing.assert_array_equal(held.arrays["tau"], free.arrays["tau"])  # same --sign: same run
+    invoke(["plot", "simulation", paths["fixed"], "-o", tmp_path / "s.png"])
+    capture = CaptureFigure(monkeypatch, module)
+    module.plot_simulation(held, tmp_path / "x.png")
+    assert any(t.startswith("crosshead (fixed signs -***): anti-backlash s = -+-+")
+               for t in capture.titles())  # fmt: skip
+    module.plot_simulation(free, tmp_path / "x.png")
+    assert any(t.startswith("crosshead: anti-backlash") for t in capture.titles())
+
+
+def test_design_file_and_plot_name_the_fixed_drives(tmp_path, monkeypatch):
+    import rpmap.plotting.design as module
+    from rpmap.design import design_robot, load_design
+    from rpmap.io.design import read_design_file
+
+    design = tmp_path / "d.yaml"
+    design.write_text(
+        "robot:\n  name: toy\n  platform: {kind: point2d}\n  drives: {T_min: 1.0e-6, T_max: 10}\n"
+        "  legs:\n    - {kind: telescopic, base: [-1, -1], sign: -1}\n"
+        "    - {kind: telescopic, base: [1, -1]}\n"
+        '    - {kind: telescopic, base: ["${t}", 2.5]}\n'
+        "variables:\n  t: [-1.0, 1.0]\n"
+        "workspace:\n  x: [-0.5, 0.5, 5]\n  y: [-0.5, 0.5, 5]\nobjectives: [coverage]\n"
+    )
+    out = tmp_path / "d.h5"
+    design_robot(load_design(design), out, seed=1, maxiter=1, popsize=3)
+    df = read_design_file(out)
+    assert df.attrs["fixed_signs"].tolist() == [-1, 0, 0]
+    capture = CaptureFigure(monkeypatch, module)
+    module.plot_design(df, tmp_path / "x.png")
+    assert any(t.startswith("toy (fixed signs -**): ") for t in capture.titles())
