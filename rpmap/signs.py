@@ -18,6 +18,7 @@ from rpmap.errors import PoseError
 __all__ = [
     "INDEX_RULE",
     "MAX_DRIVES",
+    "admissible_canonical",
     "admissible_indices",
     "admissible_mask",
     "canonical_index",
@@ -184,6 +185,30 @@ def admissible_mask(fixed_signs: npt.ArrayLike) -> npt.NDArray[np.bool_]:
 def admissible_indices(fixed_signs: npt.ArrayLike) -> npt.NDArray[np.int64]:
     """Sorted indices (2**(n−f),) of the sign vectors admissible under the fixed signs (n,)."""
     return np.flatnonzero(admissible_mask(fixed_signs)).astype(np.int64)
+
+
+def admissible_canonical(admissible: npt.ArrayLike) -> npt.NDArray[np.bool_]:
+    """The canonical tests an engine must decide to answer the admissible sign vectors.
+
+    Parameters
+    ----------
+    admissible
+        Shape (2**n,) bool: the sign vectors wanted (e.g. :func:`admissible_mask`).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (2**(n−1),) bool: entry k (drive 0 '+') is True when s_k or −s_k (index
+        2**n − 1 − k) is admissible. With one drive fixed or more, exactly one of s, −s is
+        admissible, so a robot with f ≥ 1 fixed drives needs 2**(n−f) of the 2**(n−1) tests.
+    """
+    wanted = np.asarray(admissible, dtype=bool)
+    S = wanted.shape[0] if wanted.ndim == 1 else 0
+    if S < 2 or S & (S - 1):
+        raise PoseError(
+            f"admissible sign vectors: expected a (2**n,) bool vector, got shape {wanted.shape}"
+        )
+    return wanted[: S // 2] | wanted[::-1][: S // 2]
 
 
 def fixed_signs_text(fixed_signs: npt.ArrayLike) -> str:

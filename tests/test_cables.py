@@ -418,7 +418,7 @@ def test_trajectory_refuses_a_sign_vector_against_the_fixed_signs(tmp_path):
     assert "disagrees with the fixed drive signs ++++" in result.output
 
 
-# --- files and figures name the fixed drives -----------------------------------------------------
+# --- the solver engines skip the sign vectors that fixed signs exclude -----------------------
 
 
 def fixed_planar_4rr(tmp_path: Path) -> Path:
@@ -433,6 +433,111 @@ def fixed_planar_4rr(tmp_path: Path) -> Path:
     path.write_text("  - {kind: rotary,".join(legs))
     assert load_robot(path).fixed_signs.tolist() == [-1, 0, 1, 0]
     return path
+
+
+class CountSolves:
+    """Counts the tests the qp engine's piqp workspace and the lp engine's block LPs solve."""
+
+    def __init__(self, monkeypatch):
+        from rpmap.feasibility import lp, qp
+
+        self.qp_tests = self.lp_blocks = 0
+        solve_all, solve_block = qp.PiqpWorkspace.solve_all, lp.BlockLP.solve
+
+        def counted_solve_all(workspace, A, signs):
+            self.qp_tests += A.shape[0] * signs.shape[0]
+            return solve_all(workspace, A, signs)
+
+        def counted_block(block, A, signs):
+            self.lp_blocks += 1
+            return solve_block(block, A, signs)
+
+        monkeypatch.setattr(qp.PiqpWorkspace, "solve_all", counted_solve_all)
+        monkeypatch.setattr(lp.BlockLP, "solve", counted_block)
+
+
+@pytest.mark.parametrize("engine", ["qp", "lp"])
+def test_solver_maps_with_fixed_signs_skip_tests(tmp_path, monkeypatch, engine):
+    # the oracle: the same engine on the free robot, every test solved, masked afterwards
+    fixed_path = fixed_planar_4rr(tmp_path)
+    grid = ["--grid", "x=0:0.5:11", "--grid", "y=0:0.5:11", "--engine", engine, "-j", 1, "-q"]
+    counts = {}
+    for name, robot_path in (("free", ROBOTS / "planar_4rr.yaml"), ("fixed", fixed_path)):
+        counter = CountSolves(monkeypatch)
+        invoke(["areas", robot_path, *grid, "-o", tmp_path / f"{name}.h5"])
+        counts[name] = counter
+    free, fixed = read_map(tmp_path / "free.h5"), read_map(tmp_path / "fixed.h5")
+    allowed = np.packbits(admissible_mask([-1, 0, 1, 0]), bitorder="little")
+    np.testing.assert_array_equal(fixed.good_bits, free.good_bits & allowed)
+    np.testing.assert_array_equal(fixed.undecided_bits, free.undecided_bits & allowed)
+    assert fixed.good_bits.any()
+    tested = int(np.count_nonzero(free.reachable & ~free.singular))
+    if engine == "qp":  # 4 of the 8 canonical tests per pose in piqp's first pass
+        assert counts["free"].qp_tests == 8 * tested
+        assert counts["fixed"].qp_tests == 4 * tested
+    else:  # n + 2m = 8 columns a test: the 8 tests of a pose are one block LP, still solved
+        assert counts["free"].lp_blocks == counts["fixed"].lp_blocks == tested
+
+
+def cubic_jacobians(count: int) -> tuple[np.ndarray, object]:
+    """J⁺ (count, 8, 6) of cubic_spatial at random poses inside its frame, and its bounds."""
+    from rpmap.feasibility import DriveBounds
+
+    robot = load_robot(ROBOTS / "cubic_spatial.yaml")
+    rng = np.random.default_rng(7)
+    poses = np.column_stack(
+        [rng.uniform(0.2, 0.6, (count, 3)), np.radians(rng.uniform(-10, 10, (count, 3)))]
+    )
+    kin = evaluate_kinematics(robot, poses, hessians=False)
+    assert kin.reachable.all()
+    return kin.jacobian, DriveBounds(robot.T_min, robot.T_max)
+
+
+@pytest.mark.parametrize("engine", ["qp", "lp", "qp-clarabel"])
+def test_solver_engines_skip_only_what_the_caller_does_not_read(engine):
+    # 8 cables, all fixed '+': 1 of the 256 sign vectors is admissible, 1 of the 128 canonical
+    # tests needed; its answers equal the engine's own with every test solved, bit for bit
+    from rpmap.feasibility import make_engine
+
+    name, _, solver = engine.partition("-")
+    J, bounds = cubic_jacobians(12)
+    admissible = admissible_mask(np.ones(8))
+    full = make_engine(name, solver or None).test(J, bounds)
+    part = make_engine(name, solver or None).test(J, bounds, admissible=admissible)
+    part.check()
+    np.testing.assert_array_equal(part.good[:, admissible], full.good[:, admissible])
+    np.testing.assert_array_equal(part.undecided[:, admissible], full.undecided[:, admissible])
+    assert full.good[:, 0].any() and not full.good[:, 0].all()  # both answers occur
+    answered = admissible | admissible[::-1]  # s, and −s by the s <=> −s symmetry
+    assert not part.good[:, ~answered].any() and not part.undecided[:, ~answered].any()
+    first = {"full": full.n_solves - full.n_retries, "part": part.n_solves - part.n_retries}
+    if name == "qp":  # one solve per canonical test in the first pass
+        assert first == {"full": 12 * 128, "part": 12 * 1}
+    else:  # 512 // (8 + 2·6) = 25 tests a block LP: 6 block LPs a pose, 1 needed
+        assert first == {"full": 12 * 6, "part": 12 * 1}
+    packed = make_engine(name, solver or None).test_bits(J, bounds, admissible=admissible)
+    bit0 = lambda bits: (bits[:, 0] & 1) == 1  # noqa: E731
+    np.testing.assert_array_equal(bit0(packed[0]), full.good[:, 0] & ~full.undecided[:, 0])
+    np.testing.assert_array_equal(bit0(packed[1]), full.undecided[:, 0])
+
+
+def test_admissible_canonical_by_brute_force():
+    from rpmap.signs import admissible_canonical
+
+    for fixed in ([0, 0, 0], [1, 0, 0], [0, -1, 1], [1, 1, 1, 1], [-1, 0, -1, 0, 0]):
+        n = len(fixed)
+        allowed = admissible_mask(fixed)
+        signs = sign_matrix(n)
+        expected = [
+            any(allowed[j] for j, t in enumerate(signs) if (t == s).all() or (t == -s).all())
+            for s in signs[: 2 ** (n - 1)]
+        ]
+        assert admissible_canonical(allowed).tolist() == expected
+        f = int(np.count_nonzero(fixed))
+        assert sum(expected) == (2 ** (n - 1) if f == 0 else 2 ** (n - f))
+
+
+# --- files and figures name the fixed drives -----------------------------------------------------
 
 
 class CaptureFigure:

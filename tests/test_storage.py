@@ -111,10 +111,10 @@ class FakeEngine:
     def solves_per_pose(self, n):
         return 0
 
-    def test_bits(self, jacobians, bounds, compiled=True):
+    def test_bits(self, jacobians, bounds, compiled=True, admissible=None):
         return pack_result(self.test(jacobians, bounds))
 
-    def test(self, jacobians, bounds):
+    def test(self, jacobians, bounds, admissible=None):
         P, n, m = jacobians.shape
         S = 2**n
         _, _, vt = np.linalg.svd(np.transpose(jacobians, (0, 2, 1)))

@@ -21,7 +21,7 @@ import numpy.typing as npt
 
 from rpmap._typing import BoolArray, FloatArray, JsonValue
 from rpmap.errors import PoseError, RpmapError
-from rpmap.signs import MAX_DRIVES, expand_canonical, sign_matrix
+from rpmap.signs import MAX_DRIVES, admissible_canonical, expand_canonical, sign_matrix
 
 #: Largest ratio T_as,i / T_min,i allowed where T_max,i is infinite. The thesis's maps used
 #: T_min = 1e-6 with no T_max; the unbounded homogeneous test is ill-posed in floating point at
@@ -455,16 +455,30 @@ class FeasibilityEngine(Protocol):
         """Solver problems per pose (one per canonical sign vector), 0 for a solver-free engine."""
         ...
 
-    def test(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:
-        """Decide every sign vector at every pose; ``jacobians`` (P, n, m) J⁺ = dΦ/dX."""
+    def test(
+        self, jacobians: FloatArray, bounds: DriveBounds, admissible: BoolArray | None = None
+    ) -> FeasibilityResult:
+        """Decide every sign vector at every pose; ``jacobians`` (P, n, m) J⁺ = dΦ/dX.
+
+        ``admissible`` (2**n,) bool, or None for all: the sign vectors the caller will read (those
+        that agree with fixed drive signs, :func:`rpmap.signs.admissible_mask`). An engine may
+        skip a canonical test when neither s nor −s is admissible
+        (:func:`rpmap.signs.admissible_canonical`); the entries of a skipped test are False (not
+        good, not undecided). The entries of the admissible sign vectors are the same with or
+        without it, bit for bit."""
         ...
 
     def test_bits(
-        self, jacobians: FloatArray, bounds: DriveBounds, compiled: bool = True
+        self,
+        jacobians: FloatArray,
+        bounds: DriveBounds,
+        compiled: bool = True,
+        admissible: BoolArray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`test` bit-packed, as stored in a map: good and undecided, each
         (P, ceil(2**n / 8)) uint8, bit order "little" (bit k of a row is sign vector k), never
-        both set. ``compiled``: the compiled kernels may be used (same answers)."""
+        both set. ``compiled``: the compiled kernels may be used (same answers);
+        ``admissible``: as for :meth:`test` (the caller clears the other bits)."""
         ...
 
 
@@ -604,11 +618,34 @@ def retry_each_undecided(
     return n_solves, n_unconfirmed
 
 
+def canonical_tests(admissible: BoolArray | None, n: int) -> BoolArray:
+    """Shape (2**(n−1),) bool: the canonical tests to solve for the ``admissible`` sign vectors
+    ((2**n,) bool, None: all), :func:`rpmap.signs.admissible_canonical`.
+
+    Raises
+    ------
+    PoseError
+        ``admissible`` is not a (2**n,) vector.
+    """
+    if admissible is None:
+        return np.ones(2 ** (n - 1), dtype=bool)
+    wanted = np.asarray(admissible, dtype=bool)
+    if wanted.shape != (2**n,):
+        raise PoseError(
+            f"admissible sign vectors: expected shape ({2**n},) for {n} drives, got {wanted.shape}"
+        )
+    return admissible_canonical(wanted)
+
+
 def decide_each_sign(
-    jacobians: npt.ArrayLike, bounds: DriveBounds, attempts: Sequence[Attempt]
+    jacobians: npt.ArrayLike,
+    bounds: DriveBounds,
+    attempts: Sequence[Attempt],
+    admissible: BoolArray | None = None,
 ) -> tuple[np.ndarray, int, int, int]:
-    """The solver engines' loop: every pose and canonical sign vector, each attempt in turn until
-    one decides (the later ones are the retries).
+    """The solver engines' loop: every pose and canonical sign vector (those of
+    :func:`canonical_tests` of ``admissible``; the others are NOT_GOOD, never solved), each
+    attempt in turn until one decides (the later ones are the retries).
 
     Returns
     -------
@@ -616,7 +653,10 @@ def decide_each_sign(
     n_solves, n_retries, n_unconfirmed : counts over all tests.
     """
     tests = ScaledTests.build(jacobians, bounds)
+    needed = canonical_tests(admissible, tests.signs.shape[1])
     outcome = np.full(tests.shape, UNDECIDED, dtype=np.int8)
+    outcome[:, ~needed] = NOT_GOOD
+    n_first = int(np.count_nonzero(outcome == UNDECIDED))
     n_solves, n_unconfirmed = retry_each_undecided(tests, outcome, attempts)
-    n_retries = n_solves - outcome.size
+    n_retries = n_solves - n_first
     return outcome, n_solves, n_retries, n_unconfirmed

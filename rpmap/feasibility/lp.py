@@ -64,6 +64,7 @@ from rpmap.feasibility.base import (
     FeasibilityResult,
     FloatArray,
     ScaledTests,
+    canonical_tests,
     classify_solutions,
     pack_result,
     polish_point,
@@ -449,12 +450,18 @@ class LPEngine:
         return 2 ** (n - 1)
 
     def test_bits(
-        self, jacobians: FloatArray, bounds: DriveBounds, compiled: bool = True
+        self,
+        jacobians: FloatArray,
+        bounds: DriveBounds,
+        compiled: bool = True,
+        admissible: BoolArray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`test`, bit-packed (see :meth:`FeasibilityEngine.test_bits`)."""
-        return pack_result(self.test(jacobians, bounds))
+        return pack_result(self.test(jacobians, bounds, admissible))
 
-    def test(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:
+    def test(
+        self, jacobians: FloatArray, bounds: DriveBounds, admissible: BoolArray | None = None
+    ) -> FeasibilityResult:
         """Decide every sign vector at every pose; see :class:`FeasibilityResult`.
 
         Parameters
@@ -463,37 +470,53 @@ class LPEngine:
             Shape (P, n, m): J⁺ = dΦ/dX at each pose, finite.
         bounds
             Drive bounds T_min, T_max (n,).
+        admissible
+            Shape (2**n,) bool, or None for all: the sign vectors wanted. A block LP none of
+            whose tests is wanted (:func:`rpmap.signs.admissible_canonical`) is not solved, and
+            the tests not wanted are reported not good and never retried. The blocks solved are
+            the same LPs as without it (a block's HiGHS solution may depend on the other tests
+            in it, so they are not repacked), hence the same answers, bit for bit; the saving is
+            the blocks skipped, ``LP_BLOCK_COLUMNS // (n + 2m)`` canonical sign vectors each
+            (for 8 cables on 6 DOF, 1 block LP of 6 when only the all-pull vector is wanted).
         """
         tests = scale_to_lower_bounds(ScaledTests.build(jacobians, bounds))
         P, S = tests.shape
         n, m = tests.signs.shape[1], tests.A.shape[1]
+        needed = canonical_tests(admissible, n)
         per_lp = max(1, LP_BLOCK_COLUMNS // (n + 2 * m))
         key = (n, m, tests.lo.tobytes(), tests.hi.tobytes())
         lp = self._block_lps.get(key)
         if lp is None:
             self._block_lps.clear()
             lp = self._block_lps[key] = BlockLP(self.method, self.options, n, m, tests.lo, tests.hi)
-        T = np.empty((P, S, n))
-        y = np.empty((P, S, m))
+        T = np.full((P, S, n), np.nan)
+        y = np.full((P, S, m), np.nan)
         n_first = 0
+        blocks = [(a, min(S, a + per_lp)) for a in range(0, S, per_lp)]
+        blocks = [(a, b) for a, b in blocks if needed[a:b].any()]
         for p in range(P):
-            for a in range(0, S, per_lp):  # blocks of one pose only (see BlockLP)
-                b = min(S, a + per_lp)
+            for a, b in blocks:  # blocks of one pose only (see BlockLP)
                 T[p, a:b], y[p, a:b] = lp.solve(tests.A[p], tests.signs[a:b])
                 n_first += 1
-        outcome = np.empty((P, S), dtype=np.int8)
-        per_batch = max(1, VERIFY_BLOCK_TESTS // S)
+        solved = np.zeros(S, dtype=bool)  # the canonical sign vectors of the blocks solved
+        for a, b in blocks:
+            solved[a:b] = True
+        signs = tests.signs[solved]
+        S_solved = signs.shape[0]
+        outcome = np.full((P, S), NOT_GOOD, dtype=np.int8)
+        per_batch = max(1, VERIFY_BLOCK_TESTS // max(1, S_solved))
         for a in range(0, P, per_batch):
             b = min(P, a + per_batch)
-            A = (tests.A[a:b, None, :, :] * tests.signs[None, :, None, :]).reshape(-1, m, n)
-            outcome[a:b] = classify_solutions(
+            A = (tests.A[a:b, None, :, :] * signs[None, :, None, :]).reshape(-1, m, n)
+            outcome[a:b, solved] = classify_solutions(
                 A,
-                T[a:b].reshape(-1, n),
-                y[a:b].reshape(-1, m),
+                T[a:b][:, solved].reshape(-1, n),
+                y[a:b][:, solved].reshape(-1, m),
                 tests.lo,
                 tests.hi,
                 certify_infeasibility,
-            ).reshape(b - a, S)
+            ).reshape(b - a, S_solved)
+        outcome[:, ~needed] = NOT_GOOD  # not wanted (solved with a wanted one): never retried
         # a test left open: the same method alone, then the retry method (linprog, per test)
         attempts = [
             lambda A, lo, hi: (solve_lp_feasibility(A, lo, hi, self.method, self.options), False),

@@ -547,10 +547,16 @@ class NullspaceEngine:
         return bits
 
     def test_bits(
-        self, jacobians: FloatArray, bounds: DriveBounds, compiled: bool = True
+        self,
+        jacobians: FloatArray,
+        bounds: DriveBounds,
+        compiled: bool = True,
+        admissible: BoolArray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Good and undecided tables bit-packed (P, ceil(2**n / 8)) uint8, undecided all 0:
-        :meth:`test_packed` when ``compiled``, else the numpy :meth:`test_canonical`."""
+        :meth:`test_packed` when ``compiled``, else the numpy :meth:`test_canonical`.
+        ``admissible`` is not used: the engine decides every sign vector at once (the caller
+        clears the bits of the others)."""
         if compiled:
             good = self.test_packed(jacobians, bounds)
         else:
@@ -559,7 +565,9 @@ class NullspaceEngine:
                                bitorder="little")
         return good, np.zeros_like(good)
 
-    def test(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:
+    def test(
+        self, jacobians: FloatArray, bounds: DriveBounds, admissible: BoolArray | None = None
+    ) -> FeasibilityResult:
         """Decide every sign vector at every pose.
 
         Parameters
@@ -568,6 +576,8 @@ class NullspaceEngine:
             Shape (P, n, m): J⁺ = dΦ/dX at each pose, finite (masked poses removed).
         bounds
             Drive bounds T_min, T_max (n,).
+        admissible
+            Not used (see :meth:`test_bits`): every sign vector is decided.
 
         Returns
         -------

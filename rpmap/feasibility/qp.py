@@ -67,10 +67,12 @@ from rpmap.feasibility.base import (
     UNDECIDED,
     VERIFY_RTOL,
     Attempt,
+    BoolArray,
     DriveBounds,
     FeasibilityResult,
     FloatArray,
     ScaledTests,
+    canonical_tests,
     classify_solutions,
     decide_each_sign,
     pack_result,
@@ -363,12 +365,18 @@ class QPEngine:
         return 2 ** (n - 1)
 
     def test_bits(
-        self, jacobians: FloatArray, bounds: DriveBounds, compiled: bool = True
+        self,
+        jacobians: FloatArray,
+        bounds: DriveBounds,
+        compiled: bool = True,
+        admissible: BoolArray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`test`, bit-packed (see :meth:`FeasibilityEngine.test_bits`)."""
-        return pack_result(self.test(jacobians, bounds))
+        return pack_result(self.test(jacobians, bounds, admissible))
 
-    def test(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:
+    def test(
+        self, jacobians: FloatArray, bounds: DriveBounds, admissible: BoolArray | None = None
+    ) -> FeasibilityResult:
         """Decide every sign vector at every pose; see :class:`FeasibilityResult`.
 
         Parameters
@@ -377,27 +385,41 @@ class QPEngine:
             Shape (P, n, m): J⁺ = dΦ/dX at each pose, finite.
         bounds
             Drive bounds T_min, T_max (n,).
+        admissible
+            Shape (2**n,) bool, or None for all: only the canonical tests of these sign vectors
+            (:func:`rpmap.signs.admissible_canonical`) are solved, the others are reported not
+            good. Every test is solved on its own (a fresh solve, or piqp's workspace, which
+            answers bit for bit as a fresh setup), so the answers of the admissible ones are
+            the same as without it.
         """
         if self.solver == "piqp":
-            return self._test_piqp(jacobians, bounds)
+            return self._test_piqp(jacobians, bounds, admissible)
         attempts = [
             lambda A, lo, hi: solve_qp_feasibility(A, lo, hi, self.solver, self.solver_settings),
             *self._retry_chain(),
         ]
-        outcome, n_solves, n_retries, unconfirmed = decide_each_sign(jacobians, bounds, attempts)
+        outcome, n_solves, n_retries, unconfirmed = decide_each_sign(
+            jacobians, bounds, attempts, admissible
+        )
         return self._result(outcome, n_solves, n_retries, unconfirmed)
 
-    def _test_piqp(self, jacobians: FloatArray, bounds: DriveBounds) -> FeasibilityResult:
+    def _test_piqp(
+        self, jacobians: FloatArray, bounds: DriveBounds, admissible: BoolArray | None = None
+    ) -> FeasibilityResult:
         """piqp through its own API: first pass with a reused workspace and a capped iteration
-        count, verified in one batch; per-test retries (see the module docstring)."""
+        count, verified in one batch; per-test retries (see the module docstring). Only the
+        canonical tests of the ``admissible`` sign vectors are solved (the others: not good)."""
         import piqp
 
         tests = ScaledTests.build(jacobians, bounds)
         P, S = tests.shape
+        needed = canonical_tests(admissible, tests.signs.shape[1])
+        signs = tests.signs[needed]  # the canonical sign vectors solved, in index order
+        S_solved = signs.shape[0]
         first = dict(self.solver_settings)
         full_budget = first.get("max_iter", piqp.DenseSolver().settings.max_iter)
         first["max_iter"] = min(int(full_budget), PIQP_FIRST_PASS_MAX_ITER)
-        outcome = np.empty((P, S), dtype=np.int8)
+        outcome = np.full((P, S), NOT_GOOD, dtype=np.int8)
         n_unconfirmed = 0
         n, m = tests.signs.shape[1], tests.A.shape[1]
         key = (n, m, tests.lo.tobytes(), tests.hi.tobytes(), first["max_iter"])
@@ -406,16 +428,16 @@ class QPEngine:
             self._workspaces.clear()
             workspace = self._workspaces[key] = PiqpWorkspace(n, m, tests.lo, tests.hi, first)
         # blocks of poses: the batched verification needs (tests, m, n) arrays
-        per_block = max(1, VERIFY_BLOCK_TESTS // S)
+        per_block = max(1, VERIFY_BLOCK_TESTS // max(1, S_solved))
         for a in range(0, P, per_block):
             b = min(P, a + per_block)
-            T, y, status = workspace.solve_all(tests.A[a:b], tests.signs)
-            A = (tests.A[a:b, None, :, :] * tests.signs[None, :, None, :]).reshape(-1, m, n)
+            T, y, status = workspace.solve_all(tests.A[a:b], signs)
+            A = (tests.A[a:b, None, :, :] * signs[None, :, None, :]).reshape(-1, m, n)
             decided = classify_solutions(A, T, y, tests.lo, tests.hi, verify_infeasibility)
             infeasible_claim = status == int(piqp.PIQP_PRIMAL_INFEASIBLE)
             n_unconfirmed += int(np.count_nonzero((decided == UNDECIDED) & infeasible_claim))
-            outcome[a:b] = decided.reshape(b - a, S)
-        n_first = outcome.size
+            outcome[a:b, needed] = decided.reshape(b - a, S_solved)
+        n_first = P * S_solved
         retries = []
         if first["max_iter"] < full_budget:  # piqp again, full budget, a fresh workspace per test
             retries.append(

@@ -139,9 +139,15 @@ def _test_block(
     n_bytes = -(-S // 8)
     good_bits = np.zeros((count, n_bytes), dtype=np.uint8)
     undecided_bits = np.zeros((count, n_bytes), dtype=np.uint8)
+    fixed = fixed_signs_of(robot)
+    # fixed-sign drives: the engine may skip the sign vectors that disagree (the solver engines
+    # solve only the admissible ones' tests); their bits are cleared below either way
+    admissible = admissible_mask(fixed) if fixed.any() else None
     if tested.any():
         jacobians = np.asarray(kin.jacobian, dtype=float)[tested]
-        good, undecided = engine.test_bits(jacobians, bounds, compiled=compiled)
+        good, undecided = engine.test_bits(
+            jacobians, bounds, compiled=compiled, admissible=admissible
+        )
         want = (int(tested.sum()), n_bytes)
         if good.shape != want or undecided.shape != want:
             raise SolverError(
@@ -150,9 +156,8 @@ def _test_block(
             )
         good_bits[tested] = good & ~undecided  # never both
         undecided_bits[tested] = undecided
-    fixed = fixed_signs_of(robot)
-    if fixed.any():  # fixed-sign drives: only the admissible sign vectors are good
-        allowed = np.packbits(admissible_mask(fixed), bitorder="little")
+    if admissible is not None:  # fixed-sign drives: only the admissible sign vectors are good
+        allowed = np.packbits(admissible, bitorder="little")
         good_bits &= allowed
         undecided_bits &= allowed
     margins = None
