@@ -1,8 +1,9 @@
 """Cable legs and fixed drive signs, against facts no rpmap code produced: the tension of a hanging
-mass, force closure of a point held by cables (the convex hull of the exit points, scipy's
-Delaunay), a suspended robot that cannot be wrench-closed but carries its weight, brute-force
-sign enumeration, a second QP solver for the tension distribution, and a CASPR model against the
-same robot written by hand."""
+mass, force closure of a point held by cables or by push-only struts (the convex hull of the exit
+points, scipy's Delaunay), a suspended robot that cannot be wrench-closed but carries its weight,
+brute-force sign enumeration, a second QP solver for the tension distribution, a CASPR model
+against the same robot written by hand; the solver engines' skipping of the sign vectors fixed
+signs exclude against the same engines solving every test; fixed signs in files and figures."""
 
 from __future__ import annotations
 
@@ -115,20 +116,31 @@ def hull_distance(points: np.ndarray, hull: Delaunay) -> np.ndarray:
     return np.min(np.abs(points @ eq[:, :-1].T + eq[:, -1]), axis=1)
 
 
+#: The point's legs and their fixed sign: cables (pull only, +1 by nature: the all-pull vector
+#: '++…+', index 0) and struts, rigid telescopic legs given ``sign: -1`` (push only: the all-push
+#: vector '--…-', index 2**n − 1). Pushing along −u_i spans what pulling along u_i spans, negated:
+#: the same force closure, the same hull.
+HULL_LEGS = {"cables": ("kind: cable", 1), "struts": ("kind: telescopic, sign: -1", -1)}
+
+
+@pytest.mark.parametrize("legs", list(HULL_LEGS))
 @pytest.mark.parametrize("dim,n,seed", [(2, 3, 1), (2, 5, 2), (3, 4, 3), (3, 6, 4)])
-def test_all_pull_is_good_exactly_inside_the_hull(tmp_path, dim, n, seed):
+def test_all_pull_or_all_push_is_good_exactly_inside_the_hull(tmp_path, dim, n, seed, legs):
     rng = np.random.default_rng(seed)
     bases = rng.uniform(-1, 1, size=(n, dim))
     count = 21 if dim == 2 else 9
     axes = {c: [-1.0, 1.0, count] for c in "xyz"[:dim]}
-    path = tmp_path / "cables.yaml"
-    path.write_text(cable_robot(bases.round(6), axes))
-    out = tmp_path / "cables.h5"
+    path = tmp_path / f"{legs}.yaml"
+    kind, sign = HULL_LEGS[legs]
+    path.write_text(cable_robot(bases.round(6), axes).replace("kind: cable", kind))
+    out = tmp_path / f"{legs}.h5"
     result = invoke(["areas", path, "-q", "-o", out])
     assert "admissible sign vectors: 1" in result.output
     mf = read_map(out)
+    the_one = 0 if sign > 0 else 2**n - 1  # all '+' (pull) or all '-' (push)
+    assert mf.attrs["fixed_signs"].tolist() == [sign] * n
     poses = mf.poses_file_units()
-    good = mf.good(0).reshape(-1)
+    good = mf.good(the_one).reshape(-1)
     tested = (mf.reachable & ~mf.singular).reshape(-1)
     hull = Delaunay(np.round(bases, 6))
     inside = hull.find_simplex(poses) >= 0
@@ -137,8 +149,8 @@ def test_all_pull_is_good_exactly_inside_the_hull(tmp_path, dim, n, seed):
     assert compare.sum() > 0.5 * len(poses)
     np.testing.assert_array_equal(good[compare], inside[compare])
     assert inside[compare].any() and (~inside[compare]).any()
-    for k in range(1, 2**n):  # no other sign vector is admissible
-        assert not mf.good(k).any()
+    for k in range(2**n):  # no other sign vector is admissible
+        assert k == the_one or not mf.good(k).any()
 
 
 # --- a suspended robot: no wrench closure, but it carries its weight ---------------------------
