@@ -78,6 +78,13 @@ RUNS = {
 }
 KIND = {"trajectory_mixed": "trajectory", "trajectory_on_map": "trajectory"}
 STORED_MAPS = sorted((ROOT / "tests" / "maps").glob("*.areas.h5"))
+#: The stored maps written before the netCDF-4 / CF model (no ``Conventions``): an older rpmap's
+#: files, which must still read and convert. The maps stored since (the robots of cables and of
+#: spatial rotary drives) were written with it.
+PRE_CF_MAPS = {
+    "crosshead", "octapod", "planar_3rr", "planar_3rr.lp", "planar_3rr.qp", "planar_3rr_of_4rr",
+    "planar_4rr", "sliding_delta", "sliding_star",
+}  # fmt: skip
 
 
 def invoke(args):
@@ -372,7 +379,9 @@ def test_netcdf_export_needs_an_output_file(files):
 @pytest.mark.parametrize("path", STORED_MAPS, ids=[p.name for p in STORED_MAPS])
 def test_version_1_maps_read_and_convert(path):
     with h5py.File(path, "r") as f:
-        assert int(f.attrs["format_version"]) == 1 and "Conventions" not in f.attrs
+        assert int(f.attrs["format_version"]) == 1
+        pre_cf = path.name.removesuffix(".areas.h5") in PRE_CF_MAPS
+        assert ("Conventions" in f.attrs) == (not pre_cf)
         good_raw = f["result/good"][()]
         S = 2 ** int(f.attrs["n"])
     mf = read_map(path)

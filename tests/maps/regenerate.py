@@ -71,6 +71,33 @@ MAPS: dict[str, list[str]] = {
         "--grid",
         "yaw=-10:10:3",
     ],
+    # the robots of cables and spatial rotary drives (fixed signs: a cable's is +1): their own
+    # grids where these are coarse, coarser ones where not
+    "planar_cable4": ["robots/planar_cable4.yaml"],  # 17 x 13 x 5, the frame's centre included
+    "point_cables5": ["robots/point_cables5.yaml"],  # 43 x 39 over the pentagon and around it
+    "cogiro": [  # 7 x 5 x 9 at zero orientation; z = 4.5 puts the upper anchors above the exits
+        "robots/cogiro.yaml",
+        "--grid",
+        "x=-6:6:7",
+        "--grid",
+        "y=-4.5:4.5:5",
+        "--grid",
+        "z=0.5:4.5:9",
+    ],
+    "cubic_spatial": [  # 5^3 x 3 x 1 x 3, the cube's centre (0.38, 0.44, 0.47) among them
+        "robots/cubic_spatial.yaml",
+        "--grid",
+        "x=0.08:0.68:5",
+        "--grid",
+        "y=0.14:0.74:5",
+        "--grid",
+        "z=0.17:0.77:5",
+        "--grid",
+        "roll=-10:10:3",
+        "--grid",
+        "yaw=-10:10:3",
+    ],
+    "rus8": ["robots/rus8.yaml"],  # 3^6, the home pose (0, 0, 0.4, 0, 0, 0) among them
     # the solver engines on a coarse grid of the smallest robot
     "planar_3rr.lp": [
         "robots/planar_3rr.yaml",
