@@ -469,15 +469,15 @@ class CountSolves:
 
 
 @pytest.mark.parametrize("engine", ["qp", "lp"])
-def test_solver_maps_with_fixed_signs_skip_tests(tmp_path, monkeypatch, engine):
+def test_solver_maps_with_fixed_signs_skip_tests(tmp_path, engine):
     # the oracle: the same engine on the free robot, every test solved, masked afterwards
     fixed_path = fixed_planar_4rr(tmp_path)
     grid = ["--grid", "x=0:0.5:11", "--grid", "y=0:0.5:11", "--engine", engine, "-j", 1, "-q"]
     counts = {}
     for name, robot_path in (("free", ROBOTS / "planar_4rr.yaml"), ("fixed", fixed_path)):
-        counter = CountSolves(monkeypatch)
-        invoke(["areas", robot_path, *grid, "-o", tmp_path / f"{name}.h5"])
-        counts[name] = counter
+        with pytest.MonkeyPatch.context() as patch:
+            counts[name] = CountSolves(patch)
+            invoke(["areas", robot_path, *grid, "-o", tmp_path / f"{name}.h5"])
     free, fixed = read_map(tmp_path / "free.h5"), read_map(tmp_path / "fixed.h5")
     allowed = np.packbits(admissible_mask([-1, 0, 1, 0]), bitorder="little")
     np.testing.assert_array_equal(fixed.good_bits, free.good_bits & allowed)
@@ -492,13 +492,15 @@ def test_solver_maps_with_fixed_signs_skip_tests(tmp_path, monkeypatch, engine):
 
 
 def cubic_jacobians(count: int) -> tuple[np.ndarray, object]:
-    """J⁺ (count, 8, 6) of cubic_spatial at random poses inside its frame, and its bounds."""
+    """J⁺ (count, 8, 6) of cubic_spatial at random poses of its workspace box, turned by up to
+    15 deg about each axis (some wrench-closed, some not), and its bounds."""
     from rpmap.feasibility import DriveBounds
 
     robot = load_robot(ROBOTS / "cubic_spatial.yaml")
     rng = np.random.default_rng(7)
+    low, high = [0.08, 0.14, 0.17], [0.68, 0.74, 0.77]
     poses = np.column_stack(
-        [rng.uniform(0.2, 0.6, (count, 3)), np.radians(rng.uniform(-10, 10, (count, 3)))]
+        [rng.uniform(low, high, (count, 3)), np.radians(rng.uniform(-15, 15, (count, 3)))]
     )
     kin = evaluate_kinematics(robot, poses, hessians=False)
     assert kin.reachable.all()
