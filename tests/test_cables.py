@@ -183,6 +183,9 @@ def test_cogiro_has_no_wrench_closure_but_a_static_workspace(tmp_path):
 
     poses = robot.from_file_units(read_map(out).poses_file_units())
     kin = evaluate_kinematics(robot, poses, hessians=False)
+    # by construction: every anchor is below every exit point (z ≤ 4 m), each cable pulls the
+    # platform up (∂L/∂z < 0), so positive tensions make no downward force: no wrench closure
+    assert (kin.jacobian[:, :, 2] < 0).all()
     for p in range(len(poses)):
         if abs(margin[p, 0]) < 1.0:
             continue
