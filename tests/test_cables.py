@@ -1,8 +1,9 @@
 """Cable legs and fixed drive signs, against facts no rpmap code produced: the tension of a hanging
-mass, force closure of a point held by cables (the convex hull of the exit points, scipy's
-Delaunay), a suspended robot that cannot be wrench-closed but carries its weight, brute-force
-sign enumeration, a second QP solver for the tension distribution, and a CASPR model against the
-same robot written by hand."""
+mass, force closure of a point held by cables or by push-only struts (the convex hull of the exit
+points, scipy's Delaunay), a suspended robot that cannot be wrench-closed but carries its weight,
+brute-force sign enumeration, a second QP solver for the tension distribution, a CASPR model
+against the same robot written by hand; the solver engines' skipping of the sign vectors fixed
+signs exclude against the same engines solving every test; fixed signs in files and figures."""
 
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import load_robot, load_robot_text
 from rpmap.signs import admissible_indices, admissible_mask, sign_matrix
 from rpmap.stiffness.matrices import passive_stiffness
-from tests.conftest import ROBOTS
+from tests.conftest import ROBOTS, ROOT
 
 G = 9.81
 
@@ -115,20 +116,31 @@ def hull_distance(points: np.ndarray, hull: Delaunay) -> np.ndarray:
     return np.min(np.abs(points @ eq[:, :-1].T + eq[:, -1]), axis=1)
 
 
+#: The point's legs and their fixed sign: cables (pull only, +1 by nature: the all-pull vector
+#: '++…+', index 0) and struts, rigid telescopic legs given ``sign: -1`` (push only: the all-push
+#: vector '--…-', index 2**n − 1). Pushing along −u_i spans what pulling along u_i spans, negated:
+#: the same force closure, the same hull.
+HULL_LEGS = {"cables": ("kind: cable", 1), "struts": ("kind: telescopic, sign: -1", -1)}
+
+
+@pytest.mark.parametrize("legs", list(HULL_LEGS))
 @pytest.mark.parametrize("dim,n,seed", [(2, 3, 1), (2, 5, 2), (3, 4, 3), (3, 6, 4)])
-def test_all_pull_is_good_exactly_inside_the_hull(tmp_path, dim, n, seed):
+def test_all_pull_or_all_push_is_good_exactly_inside_the_hull(tmp_path, dim, n, seed, legs):
     rng = np.random.default_rng(seed)
     bases = rng.uniform(-1, 1, size=(n, dim))
     count = 21 if dim == 2 else 9
     axes = {c: [-1.0, 1.0, count] for c in "xyz"[:dim]}
-    path = tmp_path / "cables.yaml"
-    path.write_text(cable_robot(bases.round(6), axes))
-    out = tmp_path / "cables.h5"
+    path = tmp_path / f"{legs}.yaml"
+    kind, sign = HULL_LEGS[legs]
+    path.write_text(cable_robot(bases.round(6), axes).replace("kind: cable", kind))
+    out = tmp_path / f"{legs}.h5"
     result = invoke(["areas", path, "-q", "-o", out])
     assert "admissible sign vectors: 1" in result.output
     mf = read_map(out)
+    the_one = 0 if sign > 0 else 2**n - 1  # all '+' (pull) or all '-' (push)
+    assert mf.attrs["fixed_signs"].tolist() == [sign] * n
     poses = mf.poses_file_units()
-    good = mf.good(0).reshape(-1)
+    good = mf.good(the_one).reshape(-1)
     tested = (mf.reachable & ~mf.singular).reshape(-1)
     hull = Delaunay(np.round(bases, 6))
     inside = hull.find_simplex(poses) >= 0
@@ -137,8 +149,8 @@ def test_all_pull_is_good_exactly_inside_the_hull(tmp_path, dim, n, seed):
     assert compare.sum() > 0.5 * len(poses)
     np.testing.assert_array_equal(good[compare], inside[compare])
     assert inside[compare].any() and (~inside[compare]).any()
-    for k in range(1, 2**n):  # no other sign vector is admissible
-        assert not mf.good(k).any()
+    for k in range(2**n):  # no other sign vector is admissible
+        assert k == the_one or not mf.good(k).any()
 
 
 # --- a suspended robot: no wrench closure, but it carries its weight ---------------------------
@@ -171,6 +183,9 @@ def test_cogiro_has_no_wrench_closure_but_a_static_workspace(tmp_path):
 
     poses = robot.from_file_units(read_map(out).poses_file_units())
     kin = evaluate_kinematics(robot, poses, hessians=False)
+    # by construction: every anchor is below every exit point (z ≤ 4 m), each cable pulls the
+    # platform up (∂L/∂z < 0), so positive tensions make no downward force: no wrench closure
+    assert (kin.jacobian[:, :, 2] < 0).all()
     for p in range(len(poses)):
         if abs(margin[p, 0]) < 1.0:
             continue
@@ -416,3 +431,238 @@ def test_trajectory_refuses_a_sign_vector_against_the_fixed_signs(tmp_path):
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 2
     assert "disagrees with the fixed drive signs ++++" in result.output
+
+
+# --- the solver engines skip the sign vectors that fixed signs exclude -----------------------
+
+
+def fixed_planar_4rr(tmp_path: Path) -> Path:
+    """planar_4rr with drive 1 fixed to '-' and drive 3 to '+': 4 of its 16 sign vectors are
+    admissible, 4 of its 8 canonical tests are needed."""
+    text = (ROBOTS / "planar_4rr.yaml").read_text()
+    legs = text.split("  - {kind: rotary,")
+    assert len(legs) == 5
+    legs[1] = " sign: -1," + legs[1]
+    legs[3] = " sign: 1," + legs[3]
+    path = tmp_path / "planar_4rr_fixed.yaml"
+    path.write_text("  - {kind: rotary,".join(legs))
+    assert load_robot(path).fixed_signs.tolist() == [-1, 0, 1, 0]
+    return path
+
+
+class CountSolves:
+    """Counts the tests the qp engine's piqp workspace and the lp engine's block LPs solve."""
+
+    def __init__(self, monkeypatch):
+        from rpmap.feasibility import lp, qp
+
+        self.qp_tests = self.lp_blocks = 0
+        solve_all, solve_block = qp.PiqpWorkspace.solve_all, lp.BlockLP.solve
+
+        def counted_solve_all(workspace, A, signs):
+            self.qp_tests += A.shape[0] * signs.shape[0]
+            return solve_all(workspace, A, signs)
+
+        def counted_block(block, A, signs):
+            self.lp_blocks += 1
+            return solve_block(block, A, signs)
+
+        monkeypatch.setattr(qp.PiqpWorkspace, "solve_all", counted_solve_all)
+        monkeypatch.setattr(lp.BlockLP, "solve", counted_block)
+
+
+@pytest.mark.parametrize("engine", ["qp", "lp"])
+def test_solver_maps_with_fixed_signs_skip_tests(tmp_path, engine):
+    # the oracle: the same engine on the free robot, every test solved, masked afterwards
+    fixed_path = fixed_planar_4rr(tmp_path)
+    grid = ["--grid", "x=0:0.5:11", "--grid", "y=0:0.5:11", "--engine", engine, "-j", 1, "-q"]
+    counts = {}
+    for name, robot_path in (("free", ROBOTS / "planar_4rr.yaml"), ("fixed", fixed_path)):
+        with pytest.MonkeyPatch.context() as patch:
+            counts[name] = CountSolves(patch)
+            invoke(["areas", robot_path, *grid, "-o", tmp_path / f"{name}.h5"])
+    free, fixed = read_map(tmp_path / "free.h5"), read_map(tmp_path / "fixed.h5")
+    allowed = np.packbits(admissible_mask([-1, 0, 1, 0]), bitorder="little")
+    np.testing.assert_array_equal(fixed.good_bits, free.good_bits & allowed)
+    np.testing.assert_array_equal(fixed.undecided_bits, free.undecided_bits & allowed)
+    assert fixed.good_bits.any()
+    tested = int(np.count_nonzero(free.reachable & ~free.singular))
+    if engine == "qp":  # 4 of the 8 canonical tests per pose in piqp's first pass
+        assert counts["free"].qp_tests == 8 * tested
+        assert counts["fixed"].qp_tests == 4 * tested
+    else:  # n + 2m = 8 columns a test: the 8 tests of a pose are one block LP, still solved
+        assert counts["free"].lp_blocks == counts["fixed"].lp_blocks == tested
+
+
+def cubic_jacobians(count: int) -> tuple[np.ndarray, object]:
+    """J⁺ (count, 8, 6) of cubic_spatial at random poses of its workspace box, turned by up to
+    15 deg about each axis (some wrench-closed, some not), and its bounds."""
+    from rpmap.feasibility import DriveBounds
+
+    robot = load_robot(ROBOTS / "cubic_spatial.yaml")
+    rng = np.random.default_rng(7)
+    low, high = [0.08, 0.14, 0.17], [0.68, 0.74, 0.77]
+    poses = np.column_stack(
+        [rng.uniform(low, high, (count, 3)), np.radians(rng.uniform(-15, 15, (count, 3)))]
+    )
+    kin = evaluate_kinematics(robot, poses, hessians=False)
+    assert kin.reachable.all()
+    return kin.jacobian, DriveBounds(robot.T_min, robot.T_max)
+
+
+@pytest.mark.parametrize("engine", ["qp", "lp", "qp-clarabel"])
+def test_solver_engines_skip_only_what_the_caller_does_not_read(engine):
+    # 8 cables, all fixed '+': 1 of the 256 sign vectors is admissible, 1 of the 128 canonical
+    # tests needed; its answers equal the engine's own with every test solved, bit for bit
+    from rpmap.feasibility import make_engine
+
+    name, _, solver = engine.partition("-")
+    J, bounds = cubic_jacobians(12)
+    admissible = admissible_mask(np.ones(8))
+    full = make_engine(name, solver or None).test(J, bounds)
+    part = make_engine(name, solver or None).test(J, bounds, admissible=admissible)
+    part.check()
+    np.testing.assert_array_equal(part.good[:, admissible], full.good[:, admissible])
+    np.testing.assert_array_equal(part.undecided[:, admissible], full.undecided[:, admissible])
+    assert full.good[:, 0].any() and not full.good[:, 0].all()  # both answers occur
+    answered = admissible | admissible[::-1]  # s, and −s by the s <=> −s symmetry
+    assert not part.good[:, ~answered].any() and not part.undecided[:, ~answered].any()
+    first = {"full": full.n_solves - full.n_retries, "part": part.n_solves - part.n_retries}
+    if name == "qp":  # one solve per canonical test in the first pass
+        assert first == {"full": 12 * 128, "part": 12 * 1}
+    else:  # 512 // (8 + 2·6) = 25 tests a block LP: 6 block LPs a pose, 1 needed
+        assert first == {"full": 12 * 6, "part": 12 * 1}
+    packed = make_engine(name, solver or None).test_bits(J, bounds, admissible=admissible)
+    bit0 = lambda bits: (bits[:, 0] & 1) == 1  # noqa: E731
+    np.testing.assert_array_equal(bit0(packed[0]), full.good[:, 0] & ~full.undecided[:, 0])
+    np.testing.assert_array_equal(bit0(packed[1]), full.undecided[:, 0])
+
+
+def test_admissible_canonical_by_brute_force():
+    from rpmap.signs import admissible_canonical
+
+    for fixed in ([0, 0, 0], [1, 0, 0], [0, -1, 1], [1, 1, 1, 1], [-1, 0, -1, 0, 0]):
+        n = len(fixed)
+        allowed = admissible_mask(fixed)
+        signs = sign_matrix(n)
+        expected = [
+            any(allowed[j] for j, t in enumerate(signs) if (t == s).all() or (t == -s).all())
+            for s in signs[: 2 ** (n - 1)]
+        ]
+        assert admissible_canonical(allowed).tolist() == expected
+        f = int(np.count_nonzero(fixed))
+        assert sum(expected) == (2 ** (n - 1) if f == 0 else 2 ** (n - f))
+
+
+# --- files and figures name the fixed drives -----------------------------------------------------
+
+
+class CaptureFigure:
+    """Replaces a plotting module's save_figure: keeps the figure, writes nothing."""
+
+    def __init__(self, monkeypatch, module):
+        self.figure = None
+
+        def keep(fig, path, dpi=120):
+            self.figure = fig
+            return Path(path)
+
+        monkeypatch.setattr(module, "save_figure", keep)
+
+    def titles(self) -> list[str]:
+        texts = [ax.get_title() for ax in self.figure.axes] + [self.figure.get_suptitle()]
+        return [t for t in texts if t]
+
+
+def test_fixed_signs_note():
+    from rpmap.plotting import fixed_signs_note
+
+    assert fixed_signs_note({"fixed_signs": np.array([1, 0, -1], dtype=np.int8)}) == (
+        " (fixed signs +*-)"
+    )
+    assert fixed_signs_note({"fixed_signs": np.zeros(3, dtype=np.int8)}) == ""
+    assert fixed_signs_note({}) == ""  # files written before fixed signs
+
+
+def test_trajectory_plot_names_the_fixed_drives(tmp_path, monkeypatch):
+    import rpmap.plotting.trajectory as module
+    from rpmap.io.trajectory import read_trajectory_file
+
+    cycle = tmp_path / "circle.yaml"
+    cycle.write_text(
+        "circle:\n  center: {x: 1.0, y: 0.75}\n  radius: 0.2\n  points: 8\n"
+        "load: {constant: [0.0, -19.62, 0.0]}\n"
+    )
+    out = tmp_path / "t.h5"
+    invoke(["trajectory", ROBOTS / "planar_cable4.yaml", cycle, "-o", out])
+    invoke(["plot", "trajectory", out, "-o", tmp_path / "t.png"])
+    assert (tmp_path / "t.png").stat().st_size > 1000
+    capture = CaptureFigure(monkeypatch, module)
+    module.plot_drive_forces(read_trajectory_file(out), tmp_path / "x.png")
+    assert "planar_cable4 (fixed signs ++++): drive forces, s = ++++" in capture.titles()
+
+
+def test_stiffness_plots_name_the_fixed_drives(tmp_path, monkeypatch):
+    import rpmap.plotting.stiffness as module
+    from rpmap.io.stiffness import read_stiffness_file
+
+    out = tmp_path / "s.h5"
+    invoke(["stiffness", "control", fixed_planar_4rr(tmp_path), "--task", "max-k11",
+            "--load", "4,4", "--grid", "x=0.0:0.5:6", "--grid", "y=0.0:0.5:5", "-o", out])  # fmt: skip
+    sf = read_stiffness_file(out)
+    assert sf.attrs["fixed_signs"].tolist() == [-1, 0, 1, 0]
+    invoke(["plot", "stiffness", out, "-o", tmp_path / "s.png"])
+    capture = CaptureFigure(monkeypatch, module)
+    module.plot_stiffness_map(sf, tmp_path / "x.png")
+    title = "planar_4rr (fixed signs -*+*): task max-k11"
+    assert any(t.startswith(title) for t in capture.titles())
+
+
+def test_simulation_file_and_plot_name_the_fixed_drives(tmp_path, monkeypatch):
+    import rpmap.plotting.simulation as module
+    from rpmap.io.simulation import read_simulation_file
+
+    text = (ROBOTS / "crosshead.yaml").read_text()
+    fixed = text.replace("  - kind: rotary\n", "  - kind: rotary\n    sign: -1\n", 1)
+    assert fixed != text
+    paths = {}
+    for name, robot_text in (("free", text), ("fixed", fixed)):
+        robot_path = tmp_path / f"{name}.yaml"
+        robot_path.write_text(robot_text)
+        paths[name] = tmp_path / f"{name}.simulation.h5"
+        invoke(["simulate", robot_path, ROOT / "configs" / "crosshead_cycle.yaml", "--sign", "-+-+",
+                "--start", 0.9, "--duration", 0.01, "-o", paths[name]])  # fmt: skip
+    free, held = read_simulation_file(paths["free"]), read_simulation_file(paths["fixed"])
+    assert free.attrs["fixed_signs"].tolist() == [0, 0, 0, 0]
+    assert held.attrs["fixed_signs"].tolist() == [-1, 0, 0, 0]
+    np.testing.assert_array_equal(held.arrays["tau"], free.arrays["tau"])  # same --sign: same run
+    invoke(["plot", "simulation", paths["fixed"], "-o", tmp_path / "s.png"])
+    capture = CaptureFigure(monkeypatch, module)
+    module.plot_simulation(held, tmp_path / "x.png")
+    assert any(t.startswith("crosshead (fixed signs -***): anti-backlash s = -+-+")
+               for t in capture.titles())  # fmt: skip
+    module.plot_simulation(free, tmp_path / "x.png")
+    assert any(t.startswith("crosshead: anti-backlash") for t in capture.titles())
+
+
+def test_design_file_and_plot_name_the_fixed_drives(tmp_path, monkeypatch):
+    import rpmap.plotting.design as module
+    from rpmap.design import design_robot, load_design
+    from rpmap.io.design import read_design_file
+
+    design = tmp_path / "d.yaml"
+    design.write_text(
+        "robot:\n  name: toy\n  platform: {kind: point2d}\n  drives: {T_min: 1.0e-6, T_max: 10}\n"
+        "  legs:\n    - {kind: telescopic, base: [-1, -1], sign: -1}\n"
+        "    - {kind: telescopic, base: [1, -1]}\n"
+        '    - {kind: telescopic, base: ["${t}", 2.5]}\n'
+        "variables:\n  t: [-1.0, 1.0]\n"
+        "workspace:\n  x: [-0.5, 0.5, 5]\n  y: [-0.5, 0.5, 5]\nobjectives: [coverage]\n"
+    )
+    out = tmp_path / "d.h5"
+    design_robot(load_design(design), out, seed=1, maxiter=1, popsize=3)
+    df = read_design_file(out)
+    assert df.attrs["fixed_signs"].tolist() == [-1, 0, 0]
+    capture = CaptureFigure(monkeypatch, module)
+    module.plot_design(df, tmp_path / "x.png")
+    assert any(t.startswith("toy (fixed signs -**): ") for t in capture.titles())
