@@ -70,7 +70,7 @@ def test_tasks_of_several_chunks_equal_single_chunks():
         assert np.array_equal(c.good, np.packbits(good, axis=-1, bitorder="little"))
 
 
-def testtask_groups():
+def test_task_groups():
     pending = list(range(100))
     assert task_groups(pending, 1024, 1) == [[k] for k in pending]
     groups = task_groups(pending, 1024, 2)
