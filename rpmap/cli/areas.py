@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
@@ -14,6 +15,10 @@ from rpmap.cli.warmup import compile_notice
 from rpmap.feasibility import ENGINES
 from rpmap.limits import MAX_CHUNK_SIZE, MAX_JOBS
 from rpmap.outputfile import check_outputs, check_size_limit
+
+if TYPE_CHECKING:
+    from rpmap.feasibility import FeasibilityEngine
+    from rpmap.robot import Robot
 
 
 def _jobs_for(backend: str, jobs: int) -> int:
@@ -25,7 +30,9 @@ def _jobs_for(backend: str, jobs: int) -> int:
     return jobs if backend == "loky" or given else -1
 
 
-def _kernel_groups(engine, robot, shape, numpy_only: bool) -> list[str]:
+def _kernel_groups(
+    engine: FeasibilityEngine, robot: Robot, shape: tuple[int, ...], numpy_only: bool
+) -> list[str]:
     """The numba kernel groups (rpmap.kernels.KERNEL_GROUPS) a map run calls."""
     from rpmap.io.areas import slab_rows
     from rpmap.kernels import map_groups
@@ -33,7 +40,7 @@ def _kernel_groups(engine, robot, shape, numpy_only: bool) -> list[str]:
 
     n, m = robot.n, robot.m
     compiled = not numpy_only and CompiledRobot.of(robot).numpy_robot is None
-    nullspace = not numpy_only and getattr(engine, "runs_in_threads", lambda n, m: False)(n, m)
+    nullspace = not numpy_only and engine.runs_in_threads(n, m)
     slabs = slab_rows(shape, -(-(2**n) // 8)) < shape[0]
     return map_groups(n, m, compiled, nullspace, slabs)
 
