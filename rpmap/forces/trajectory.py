@@ -37,6 +37,7 @@ from rpmap.forces.search import (
 )
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.kinematics.dynamics import reduced_dynamic_force
+from rpmap.robot import Robot
 from rpmap.signs import admissible_mask, fixed_signs_text, sign_string, sign_vector
 
 
@@ -212,7 +213,7 @@ def _per_column(units: tuple[str, ...], suffix: str = "") -> str:
 
 
 def compute_trajectory(
-    robot,
+    robot: Robot,
     cycle: CycleSamples,
     *,
     T_min: npt.ArrayLike | None = None,

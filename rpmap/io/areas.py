@@ -61,7 +61,7 @@ from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import h5py
 import numpy as np
@@ -105,6 +105,9 @@ from rpmap.io.capacity import create_capacity_group, write_capacity_rows
 from rpmap.io.workfile import Field, WorkFile, estimate_bytes
 from rpmap.outputfile import atomic_output
 from rpmap.signs import INDEX_RULE, sign_matrix, sign_string
+
+if TYPE_CHECKING:
+    import xarray  # optional: pip install "rpmap[xarray]"
 
 # rpmap.areas_kernels (numba) is imported where used: numba takes a while to import.
 
@@ -1192,7 +1195,7 @@ class MapFile:
         P, S = math.prod(self.shape), self.n_signs
         return P * (2 * S + 10) + 4 * P * int(self.area_signs.size) + 64 * S
 
-    def to_xarray(self, max_bytes: int = XARRAY_MAX_BYTES) -> Any:
+    def to_xarray(self, max_bytes: int = XARRAY_MAX_BYTES) -> xarray.Dataset:
         """The map as an ``xarray.Dataset`` with named dimensions (the grid axes in file units,
         ``sign``, ``drive``, ``labelled_sign``, ``area``), coordinates and ``units`` attrs.
 

@@ -41,7 +41,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import h5py
 import numpy as np
@@ -80,6 +80,9 @@ from rpmap.io.base import (
 )
 from rpmap.io.workfile import Field, WorkFile, estimate_bytes
 from rpmap.signs import INDEX_RULE
+
+if TYPE_CHECKING:
+    import xarray  # optional: pip install "rpmap[xarray]"
 
 FORMAT = KINDS["capacity"].format
 FORMAT_VERSION = KINDS["capacity"].version
@@ -509,7 +512,7 @@ class CapacityFile:
             raise damaged(self.path, "capacity file: cannot read /capacity/margin", e) from e
         return column.reshape(self.shape)
 
-    def to_xarray(self, max_bytes: int = XARRAY_MAX_BYTES) -> Any:
+    def to_xarray(self, max_bytes: int = XARRAY_MAX_BYTES) -> xarray.Dataset:
         """The capacity results as an ``xarray.Dataset``: ``margin`` (*grid, sign), ``best_sign``,
         ``best_margin``, ``reachable``, ``singular`` (*grid), coordinates the grid axes (file
         units) and ``sign``; ``units`` attrs; the file's root attrs as attrs.

@@ -33,7 +33,7 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
@@ -54,6 +54,9 @@ from rpmap.io.base import (
     write_result,
 )
 from rpmap.outputfile import text_output
+
+if TYPE_CHECKING:
+    import xarray  # optional: pip install "rpmap[xarray]"
 
 FORMAT = KINDS["simulation"].format
 FORMAT_VERSION = KINDS["simulation"].version
@@ -179,7 +182,7 @@ class SimulationFile:
         """The run's figures (see :class:`rpmap.control.simulation.SimulationSummary`)."""
         return self.attrs["summary"]
 
-    def to_xarray(self, max_bytes: int = XARRAY_MAX_BYTES) -> Any:
+    def to_xarray(self, max_bytes: int = XARRAY_MAX_BYTES) -> xarray.Dataset:
         """The simulation as an ``xarray.Dataset`` along ``t`` (s) with ``coordinate`` and
         ``drive``; the intervals without contact along ``interval`` (``no_contact_<name>``);
         ``units`` attrs; the root attrs (JSON ones as text) as attrs.

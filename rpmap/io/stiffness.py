@@ -64,6 +64,8 @@ from rpmap.io.base import (
 )
 
 if TYPE_CHECKING:
+    import xarray  # optional: pip install "rpmap[xarray]"
+
     from rpmap.robot import Robot
     from rpmap.stiffness.study import ControlStudy
 
@@ -262,7 +264,7 @@ class StiffnessFile:
         s = self.attrs.get("shape")
         return None if s is None else tuple(int(v) for v in s)
 
-    def to_xarray(self, max_bytes: int = XARRAY_MAX_BYTES) -> Any:
+    def to_xarray(self, max_bytes: int = XARRAY_MAX_BYTES) -> xarray.Dataset:
         """The study as an ``xarray.Dataset`` with named dimensions and ``units`` attrs.
 
         Dimensions: the grid axes (file units) when the poses are a grid (``pose`` otherwise),

@@ -72,6 +72,8 @@ from rpmap.outputfile import text_output
 from rpmap.signs import sign_string
 
 if TYPE_CHECKING:
+    import xarray  # optional: pip install "rpmap[xarray]"
+
     from rpmap.forces.map_cycle import CyclePlacement
     from rpmap.forces.trajectory import TrajectoryResult
     from rpmap.robot import Robot
@@ -354,7 +356,7 @@ class TrajectoryFile:
         """Coordinate names (the robot's)."""
         return tuple(json.loads(self.attrs["coordinates"]))
 
-    def to_xarray(self, max_bytes: int = XARRAY_MAX_BYTES) -> Any:
+    def to_xarray(self, max_bytes: int = XARRAY_MAX_BYTES) -> xarray.Dataset:
         """The trajectory as an ``xarray.Dataset`` along ``t`` (time in s; the point index for a
         quasi-static cycle) with ``coordinate``, ``load`` (the coordinate names) and ``drive``;
         the feasible sign vectors along ``feasible_sign`` (their strings) with ``objective``,
