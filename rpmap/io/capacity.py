@@ -34,7 +34,6 @@ continues with ``--resume`` (:func:`resume_capacity_work`); the file is then wri
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
@@ -43,7 +42,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import h5py
 import numpy as np
 
 from rpmap.errors import ResultFileError
@@ -78,7 +76,13 @@ from rpmap.io.base import (
     variable_attrs,
     write_grid,
 )
-from rpmap.io.workfile import Field, WorkFile, estimate_bytes
+from rpmap.io.workfile import (
+    Field,
+    WorkFile,
+    estimate_bytes,
+    header_image,
+    read_header_image,
+)
 from rpmap.signs import INDEX_RULE
 
 if TYPE_CHECKING:
@@ -154,8 +158,6 @@ def write_capacity_rows(f: Any, start: int, chunk: dict[str, np.ndarray]) -> Non
     f["capacity/best_margin"][start:stop] = np.asarray(chunk["best_margin"], dtype=np.float32)
 
 
-#: Root attribute of a work file's header: the JSON definition of the run, compared on --resume.
-DEFINITION_ATTR = "work_definition"
 #: The per-pose arrays of a capacity work file's chunk records besides the /capacity rows.
 WORK_DATASETS = ("reachable", "singular", "conditioning")
 #: The /capacity rows of a chunk record.
@@ -336,19 +338,6 @@ class CapacityWriter:
         self._work.close()
 
 
-def _header_image(definition: str, root_attrs: dict[str, Any], started: str) -> bytes:
-    """The header of a capacity work file: an HDF5 image (in memory) of its root attrs and the
-    run's definition, ``complete`` False."""
-    image = io.BytesIO()
-    with h5py.File(image, "w") as f:
-        start_result(f, "capacity")
-        f.attrs["started"] = started
-        f.attrs["created"] = started
-        f.attrs[DEFINITION_ATTR] = definition
-        set_attrs(f, root_attrs, _json_dict)
-    return image.getvalue()
-
-
 def create_capacity_work(
     path: str | os.PathLike,
     root_attrs: dict[str, Any],
@@ -368,38 +357,14 @@ def create_capacity_work(
         tuple(sign_strings), dict(margin_attrs),
     )  # fmt: skip
     started = utc_now()
-    image = _header_image(_definition(root_attrs, axes, margin_attrs), root_attrs, started)
+    image = header_image(
+        "capacity", _definition(root_attrs, axes, margin_attrs), root_attrs, started, _json_dict
+    )
     work = WorkFile.create(
         partial_path(path), image, work_fields(len(layout.sign_strings)), layout.n_poses,
         layout.chunk_size,
     )  # fmt: skip
     return CapacityWriter(path, work, layout, started)
-
-
-def _read_header(work: Path) -> tuple[str, int, str]:
-    """(definition, chunk size, started) of the capacity work file ``work``.
-
-    Raises
-    ------
-    ResultFileError
-        Damaged, foreign or of another kind (one line: run without --resume).
-    """
-    image = WorkFile.read_header(work)
-    try:
-        with h5py.File(io.BytesIO(image), "r") as f:
-            if attr_text(f.attrs.get("format", "")) != FORMAT or DEFINITION_ATTR not in f.attrs:
-                raise ResultFileError(f"{work}: not an rpmap-capacity work file")
-            return (
-                attr_text(f.attrs[DEFINITION_ATTR]),
-                int(f.attrs["chunk_size"]),
-                attr_text(f.attrs["started"]),
-            )
-    except ResultFileError:
-        raise
-    except READ_ERRORS as e:
-        raise ResultFileError(
-            f"{work}: damaged work file ({' '.join(str(e).split())}); run without --resume"
-        ) from e
 
 
 def capacity_work_chunk_size(path: str | os.PathLike) -> int | None:
@@ -408,7 +373,7 @@ def capacity_work_chunk_size(path: str | os.PathLike) -> int | None:
     if not work.exists():
         return None
     try:
-        return _read_header(work)[1]
+        return read_header_image(work, "capacity")[1]
     except ResultFileError:
         return None
 
@@ -435,7 +400,7 @@ def resume_capacity_work(
     if not work.exists():
         hint = f" ({path} exists and is complete)" if path.exists() else ""
         raise ResultFileError(f"{work}: nothing to resume{hint}; run without --resume")
-    definition, _, started = _read_header(work)
+    definition, _, started = read_header_image(work, "capacity")
     if definition != _definition(root_attrs, axes, margin_attrs):
         raise ResultFileError(
             f"{work}: was started with a different robot, grid, load, weights, bounds, "

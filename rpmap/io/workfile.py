@@ -1,17 +1,19 @@
 """The work file of a chunked job (``OUT.partial``): a header written once, then an append-only
 journal of chunk results, each record checksummed.
 
-A map (``rpmap areas``) or a capacity file (``rpmap capacity``) is computed chunk by chunk; what
-is done so far lives in its work file until :meth:`WorkFile.close` and the job's finalize step
-build the final HDF5 file from it. The work file is **not** HDF5: HDF5 rewrites its metadata in
-place, and a write that fails half-way (a full disk, ``ulimit -f``) or a kill during a flush can
-leave a file HDF5 no longer opens, or opens with a chunk marked done but not written. Here nothing
-that was written is ever written again:
+A map (``rpmap areas``), a capacity file (``rpmap capacity``) or a stiffness file (``rpmap
+stiffness control -o``) is computed chunk by chunk; what is done so far lives in its work file
+until :meth:`WorkFile.close` and the job's finalize step build the final HDF5 file from it. The
+work file is **not** HDF5: HDF5 rewrites its metadata in place, and a write that fails half-way
+(a full disk, ``ulimit -f``) or a kill during a flush can leave a file HDF5 no longer opens, or
+opens with a chunk marked done but not written. Here nothing that was written is ever written
+again:
 
 1. :meth:`WorkFile.create` writes the header — the job's definition, an HDF5 image that
-   :mod:`rpmap.io.areas` / :mod:`rpmap.io.capacity` build in memory, and the layout of a chunk
-   record (:class:`Field`) — to ``OUT.partial.tmp``, fsyncs it and renames it to ``OUT.partial``
-   (atomic): the work file appears complete with its header, or not at all.
+   :mod:`rpmap.io.areas` builds in memory (:func:`header_image` for :mod:`rpmap.io.capacity`
+   and :mod:`rpmap.io.stiffness`), and the layout of a chunk record (:class:`Field`) — to
+   ``OUT.partial.tmp``, fsyncs it and renames it to ``OUT.partial`` (atomic): the work file
+   appears complete with its header, or not at all.
 2. Every chunk result is appended as one record: a fixed head (magic, chunk index, rows, a CRC32
    of every field and of the head) and the fields' raw bytes (little-endian, C order). A chunk is
    done when its whole record is in the file.
@@ -28,6 +30,7 @@ computed again), never taken wrong — their checksums fail.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -38,9 +41,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import h5py
 import numpy as np
 
 from rpmap.errors import ResultFileError
+from rpmap.io.base import KINDS, READ_ERRORS, attr_text, set_attrs, start_result
 from rpmap.outputfile import write_error
 
 #: First bytes of every work file (the version is the last character).
@@ -432,6 +437,61 @@ def work_progress(path: str | os.PathLike, fields: Sequence[Field] | None = None
     return offsets >= 0
 
 
+#: Root attribute of a header image (:func:`header_image`): the JSON definition of the run,
+#: compared on --resume.
+DEFINITION_ATTR = "work_definition"
+
+
+def header_image(
+    kind: str,
+    definition: str,
+    root_attrs: Mapping[str, Any],
+    started: str,
+    json_text: Any = None,
+) -> bytes:
+    """The header of a work file of a ``kind`` result (a key of :data:`rpmap.io.base.KINDS`):
+    an HDF5 image (in memory) of its root attrs (``root_attrs`` holds ``chunk_size``; stored
+    by :func:`rpmap.io.base.set_attrs` with ``json_text``) and the run's ``definition``,
+    ``complete`` False."""
+    image = io.BytesIO()
+    with h5py.File(image, "w") as f:
+        start_result(f, kind)
+        f.attrs["started"] = started
+        f.attrs["created"] = started
+        f.attrs[DEFINITION_ATTR] = definition
+        set_attrs(f, root_attrs, json_text)
+    return image.getvalue()
+
+
+def read_header_image(work: str | os.PathLike, kind: str) -> tuple[str, int, str]:
+    """(definition, chunk size, started) of the work file ``work`` of a ``kind`` result
+    (:func:`header_image`).
+
+    Raises
+    ------
+    ResultFileError
+        Damaged, foreign or of another kind (one line: run without --resume).
+    """
+    work = Path(work)
+    image = WorkFile.read_header(work)
+    try:
+        with h5py.File(io.BytesIO(image), "r") as f:
+            fmt = KINDS[kind].format
+            if attr_text(f.attrs.get("format", "")) != fmt or DEFINITION_ATTR not in f.attrs:
+                raise ResultFileError(f"{work}: not an {fmt} work file")
+            return (
+                attr_text(f.attrs[DEFINITION_ATTR]),
+                int(f.attrs["chunk_size"]),
+                attr_text(f.attrs["started"]),
+            )
+    except ResultFileError:
+        raise
+    except READ_ERRORS as e:
+        raise ResultFileError(
+            f"{work}: damaged work file ({' '.join(str(e).split())}); run without --resume"
+        ) from e
+
+
 def _damaged(path: Path, why: str) -> ResultFileError:
     return ResultFileError(
         f"{path}: damaged work file ({why}); run without --resume to start again"
@@ -520,4 +580,15 @@ def _scan_records(
         position = fh.tell()
 
 
-__all__ = ["HEADER_ALLOWANCE", "MAGIC", "Field", "FieldReader", "WorkFile", "estimate_bytes", "work_progress"]
+__all__ = [
+    "DEFINITION_ATTR",
+    "HEADER_ALLOWANCE",
+    "MAGIC",
+    "Field",
+    "FieldReader",
+    "WorkFile",
+    "estimate_bytes",
+    "header_image",
+    "read_header_image",
+    "work_progress",
+]
