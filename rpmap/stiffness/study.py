@@ -11,9 +11,10 @@ builds the required load F_e and the task parameters at every pose, solves the t
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import NDArray
 
 from rpmap._typing import FloatArray
 from rpmap.errors import PoseError, RpmapError
@@ -125,21 +126,99 @@ class ControlStudy:
         """Names of the codes in ``result.status``."""
         return tuple(STATUS_NAMES)
 
+    def summary(self) -> StudySummary:
+        """What :meth:`summary_lines` and :meth:`summary_record` report."""
+        return StudySummary.of(self.result, int(np.size(self.k_phi)))
+
     def summary_lines(self, robot: Robot, report_gear_scale: float | None = None) -> list[str]:
+        """The printed summary (:meth:`StudySummary.lines`)."""
+        return StudySummary.of(self.result, robot.n).lines(report_gear_scale)
+
+    def summary_record(self) -> dict:
+        """The summary as a JSON-able dict (``--json``, :meth:`StudySummary.record`)."""
+        return self.summary().record()
+
+
+@dataclass(frozen=True)
+class StudySummary:
+    """What the summary of a study reports, from its per-pose results (the file writer of
+    :mod:`rpmap.io.stiffness` builds it chunk by chunk, without the whole study in memory).
+
+    Attributes
+    ----------
+    n
+        Drives of the robot.
+    status
+        (P,) int8 status codes (``STATUS_NAMES``).
+    k_a11, k_p11, objective
+        (S,) k_11 of K_Xa and K_Xp (N/m) and the objective at the S solved poses, in pose order.
+    n_positive_definite
+        Poses where K_X is positive definite.
+    """
+
+    task: str
+    condition_on: str
+    n_equations: int
+    criterion: str
+    n: int
+    status: NDArray[np.int8]
+    k_a11: FloatArray
+    k_p11: FloatArray
+    objective: FloatArray
+    n_positive_definite: int
+
+    @classmethod
+    def of(
+        cls, result: StiffnessTaskResult, n: int, positive_definite: NDArray[np.bool_] | None = None
+    ) -> StudySummary:
+        """The summary of ``result`` (all its poses) on a robot with ``n`` drives
+        (``positive_definite``: ``result.positive_definite()`` if already computed)."""
+        ok = result.solved
+        if positive_definite is None:
+            positive_definite = result.positive_definite()
+        return cls(
+            task=result.task,
+            condition_on=result.condition_on,
+            n_equations=int(result.n_equations),
+            criterion=result.criterion,
+            n=int(n),
+            status=np.asarray(result.status, dtype=np.int8),
+            k_a11=result.K_Xa[ok, 0, 0],
+            k_p11=result.K_Xp[ok, 0, 0],
+            objective=result.objective[ok],
+            n_positive_definite=int(np.sum(positive_definite)),
+        )
+
+    @classmethod
+    def join(cls, parts: Sequence[StudySummary]) -> StudySummary:
+        """The summary of consecutive parts of the poses (in order) from theirs."""
+        first = parts[0]
+        return replace(
+            first,
+            status=np.concatenate([p.status for p in parts]),
+            k_a11=np.concatenate([p.k_a11 for p in parts]),
+            k_p11=np.concatenate([p.k_p11 for p in parts]),
+            objective=np.concatenate([p.objective for p in parts]),
+            n_positive_definite=sum(p.n_positive_definite for p in parts),
+        )
+
+    def status_counts(self) -> dict[str, int]:
+        """Number of poses per status name."""
+        return {name: int(np.sum(self.status == code)) for code, name in enumerate(STATUS_NAMES)}
+
+    def lines(self, report_gear_scale: float | None = None) -> list[str]:
         """The printed summary: status counts, criterion, k_a11/k_p11/objective statistics,
         positive definite poses, and (with ``report_gear_scale`` I) the means scaled for I:1
         gears as the thesis does (same T: k_a ×I, k_p ×I², 5.1.6)."""
-        result = self.result
-        ok = result.solved
-        counts = ", ".join(f"{k} {v}" for k, v in result.status_counts().items() if v)
+        counts = ", ".join(f"{k} {v}" for k, v in self.status_counts().items() if v)
         lines = [
-            f"task {result.task} (conditions on {result.condition_on} stiffness), "
-            f"{result.n_equations} equality rows, n = {robot.n}: {counts}",
-            f"  T chosen by: {result.criterion}",
+            f"task {self.task} (conditions on {self.condition_on} stiffness), "
+            f"{self.n_equations} equality rows, n = {self.n}: {counts}",
+            f"  T chosen by: {self.criterion}",
         ]
-        if not np.any(ok):
+        if self.k_a11.size == 0:
             return lines
-        ka, kp = result.K_Xa[ok, 0, 0], result.K_Xp[ok, 0, 0]
+        ka, kp = self.k_a11, self.k_p11
 
         def stats(name: str, v: FloatArray) -> str:
             return (
@@ -150,9 +229,8 @@ class ControlStudy:
         lines += [
             stats("k_a11 [N/m]", ka),
             stats("k_p11 [N/m]", kp),
-            stats("objective", result.objective[ok]),
-            f"  K_X positive definite at {int(np.sum(result.positive_definite()))} of "
-            f"{int(np.sum(ok))} solved poses",
+            stats("objective", self.objective),
+            f"  K_X positive definite at {self.n_positive_definite} of {ka.size} solved poses",
         ]
         if report_gear_scale:
             i = report_gear_scale
@@ -162,21 +240,20 @@ class ControlStudy:
             )
         return lines
 
-    def summary_record(self) -> dict:
+    def record(self) -> dict:
         """The summary as a JSON-able dict (``--json``)."""
-        result = self.result
-        ok = result.solved
-        any_ok = bool(ok.any())
+        ka, kp = self.k_a11, self.k_p11
+        any_ok = bool(ka.size)
         return {
             "task": self.task,
             "condition_on": self.condition_on,
-            "n_equations": result.n_equations,
-            "criterion": result.criterion,
-            "status_counts": result.status_counts(),
-            "mean_k_a11": float(np.mean(result.K_Xa[ok, 0, 0])) if any_ok else None,
-            "mean_abs_k_a11": float(np.mean(np.abs(result.K_Xa[ok, 0, 0]))) if any_ok else None,
-            "mean_k_p11": float(np.mean(result.K_Xp[ok, 0, 0])) if any_ok else None,
-            "positive_definite": int(np.sum(result.positive_definite())),
+            "n_equations": self.n_equations,
+            "criterion": self.criterion,
+            "status_counts": self.status_counts(),
+            "mean_k_a11": float(np.mean(ka)) if any_ok else None,
+            "mean_abs_k_a11": float(np.mean(np.abs(ka))) if any_ok else None,
+            "mean_k_p11": float(np.mean(kp)) if any_ok else None,
+            "positive_definite": self.n_positive_definite,
         }
 
 
@@ -407,6 +484,7 @@ def stiffness_at_poses(
 __all__ = [
     "ControlStudy",
     "PoseSet",
+    "StudySummary",
     "circle_poses",
     "grid_poses",
     "listed_poses",
