@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import click
 
 from rpmap.cli.common import (
@@ -13,8 +15,9 @@ from rpmap.cli.common import (
     robot_argument,
 )
 from rpmap.cli.stiffness_poses import choose_poses, parse_gear_ratio, with_pose_options
+from rpmap.errors import RpmapError
 from rpmap.inputfile import read_yaml_file
-from rpmap.limits import MAX_DIRECTIONS
+from rpmap.limits import MAX_CHUNK_SIZE, MAX_DIRECTIONS, MAX_JOBS
 from rpmap.outputfile import check_outputs
 
 
@@ -156,16 +159,25 @@ def load_config(ctx: click.Context, param: click.Parameter, value: str | None) -
     "--output",
     type=click.Path(dir_okay=False),
     default=None,
-    help="Write an HDF5 result file (format rpmap-stiffness).",
+    help="Write an HDF5 result file (format rpmap-stiffness; OUTPUT.partial while it runs).",
 )
 @click.option(
     "-j",
     "--jobs",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_JOBS),
     default=2,
     show_default=True,
     help="Worker processes solving chunks of the poses; the result is the same for any number.",
 )
+@click.option(
+    "--chunk-size",
+    type=click.IntRange(min=1, max=MAX_CHUNK_SIZE),
+    default=None,
+    help="Poses per work unit [default: 128 for the LP tasks, 4096 for the others; with "
+    "--resume the unfinished file's].",
+)
+@click.option("--resume", is_flag=True, help="Continue the unfinished OUTPUT.partial of a run.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 def control(
     robot_file,
@@ -191,15 +203,19 @@ def control(
     singular_threshold,
     output,
     jobs,
+    chunk_size,
+    resume,
+    quiet,
     as_json,
 ) -> None:
     """Solve a stiffness control task at every pose (default: the robot's workspace grid).
 
     Every pose gets a status (solved, infeasible within T_max, singular, unreachable, failed),
     the drive forces T and the resulting K_Xa, K_Xp. Tasks refuse robots with too few drives.
+    With -o the results go to OUTPUT.partial as they come: an interrupted run continues with
+    --resume.
     """
-    from rpmap.io.stiffness import write_stiffness_study
-    from rpmap.jobs.stiffness import study_stiffness
+    from rpmap.jobs.stiffness import study_stiffness, study_stiffness_file
     from rpmap.stiffness.tasks import check_drive_count
 
     ctx = click.get_current_context()
@@ -207,6 +223,8 @@ def control(
         {"ROBOT.yaml": robot_file, "--poses": poses_file, "--config": ctx.meta.get("rpmap.config")},
         {"-o": output},
     )
+    if resume and not output:
+        raise RpmapError("--resume needs -o OUTPUT, the file whose OUTPUT.partial to continue")
     robot = open_robot(robot_file)
     m = robot.m
     check_drive_count(task, robot.n, m)  # before the options are parsed: the first thing wrong
@@ -214,11 +232,8 @@ def control(
     def floats(text, what, counts=None):
         return None if text is None else parse_floats(text, what, counts)
 
-    study = study_stiffness(
-        robot,
-        task,
-        choose_poses(robot, pose_texts, poses_file, grids, circle),
-        n_jobs=jobs,
+    pose_set = choose_poses(robot, pose_texts, poses_file, grids, circle)
+    options = dict(
         load=floats(load_text, "--load", (m,)),
         circle_load=circle_load,
         direction=floats(direction_text, "--direction", (m,)),
@@ -234,12 +249,27 @@ def control(
         n_sweep=n_sweep,
         singular_threshold=singular_threshold,
     )
-    lines = study.summary_lines(robot, report_gear_scale)
+    run = dict(n_jobs=jobs, chunk_size=chunk_size, progress=not quiet)
+    try:
+        if output:
+            summary = study_stiffness_file(
+                output, robot, task, pose_set, robot_path=robot_file, resume=resume,
+                command=command_line(), report_gear_scale=report_gear_scale, **run, **options,
+            )  # fmt: skip
+        else:
+            summary = study_stiffness(robot, task, pose_set, **run, **options).summary()
+    except KeyboardInterrupt:
+        if output:
+            click.echo(
+                f"interrupted: {output}.partial kept; continue with the same command and --resume",
+                err=True,
+            )
+        sys.exit(130)
+    lines = summary.lines(report_gear_scale)
     if output:
-        write_stiffness_study(output, study, robot, robot_file, command_line(), "\n".join(lines))
         lines.append(f"  written: {output}")
     if as_json:
-        echo_json({**study.summary_record(), "output": output})
+        echo_json({**summary.record(), "output": output})
         return
     for line in lines:
         click.echo(line)

@@ -6,7 +6,8 @@ on it, and the cost model.
 - :mod:`rpmap.jobs.areas`: :func:`map_areas`, the anti-backlash map;
 - :mod:`rpmap.jobs.capacity`: :func:`map_capacity`, the capacity margins over a grid;
 - :mod:`rpmap.jobs.stiffness`: ``study_stiffness``, a stiffness control study solved in chunks
-  of poses by worker processes (imported from there: the area maps do not need it);
+  of poses by worker processes, and ``study_stiffness_file``, the same into a stiffness file
+  through its work file (``--resume``) (imported from there: the area maps do not need them);
 - :mod:`rpmap.jobs.cost`: time and size estimates from the engines' declared cost, and the
   resource checks.
 """

@@ -1,4 +1,5 @@
-"""The one chunk runner: every map-like job (areas, capacity) runs through :func:`run_chunks`.
+"""The one chunk runner: every map-like job (areas, capacity, stiffness studies) runs through
+:func:`run_chunks`.
 
 A job is a grid cut into chunks of consecutive poses (C order) and two things:
 
@@ -47,7 +48,7 @@ import os
 import signal
 import sys
 from collections import deque
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar
