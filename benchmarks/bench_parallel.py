@@ -78,7 +78,7 @@ def section(name: str, quick: bool, repeat: int) -> str:
     P = math.prod(points)
     base = args[:2] if name == "stiffness" else args[:1]
     extra = args[len(base) :]
-    quiet = ["-q"] if name != "stiffness" else []
+    quiet = ["-q"]  # no progress bar (every command has -q)
     walls: dict[int, list[float]] = {1: [], 2: []}
     loads: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
