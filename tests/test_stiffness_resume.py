@@ -150,7 +150,42 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run_and_another_definition_
     assert read_stiffness_file(out).attrs["complete"]
 
 
-def test_resume_without_output_or_work_file_is_one_line(tmp_path):
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="a pseudo-terminal for stderr")
+def test_progress_bar_on_a_terminal_unless_quiet(tmp_path):
+    import fcntl
+    import pty
+    import struct
+    import termios
+
+    def stderr_on_a_terminal(args: list[str]) -> str:
+        master, slave = pty.openpty()
+        fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+        env = {**os.environ, "PYTHONPATH": str(ROOT)}
+        proc = subprocess.Popen(
+            args, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=slave, cwd=ROOT,
+            env=env,
+        )  # fmt: skip
+        os.close(slave)
+        out = b""
+        while True:
+            try:
+                block = os.read(master, 65536)
+            except OSError:  # the other end closed
+                break
+            if not block:
+                break
+            out += block
+        os.close(master)
+        assert proc.wait() == 0
+        return out.decode(errors="replace")
+
+    grid = ["--grid", "x=0:0.5:11", "--grid", "y=0:0.5:11"]  # 121 poses: 8 chunks of 16
+    quiet = _control_command(tmp_path / "a.h5", grid=grid)
+    assert "-q" in quiet
+    shown = stderr_on_a_terminal([a for a in quiet if a != "-q"])
+    assert "planar_4rr stiffness max-k11" in shown and "8/8" in shown
+    assert stderr_on_a_terminal(quiet).strip() == ""
+
     args = ["stiffness", "control", str(PLANAR_4RR), "--task", "max-k11", "--load", "4,4"]
     args += _grid_args(GRID)
     _one_error_line(CliRunner().invoke(main, [*args, "--resume"]), "--resume needs -o")
