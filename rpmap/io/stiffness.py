@@ -296,7 +296,7 @@ def stiffness_layout(
     robot: Robot,
     robot_path: str,
     chunk_size: int,
-    options: Mapping[str, Any] | None = None,
+    options: Mapping[str, object] | None = None,
 ) -> StiffnessLayout:
     """The layout of the stiffness file of the poses ``study.pose_set`` for a study like
     ``study`` (the same task and options; it may hold fewer poses), computed in chunks of

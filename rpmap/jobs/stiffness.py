@@ -20,7 +20,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 
@@ -35,7 +35,13 @@ from rpmap.io.stiffness import (
 from rpmap.jobs.runner import DEFAULT_N_JOBS, run_chunks
 from rpmap.robot import Robot
 from rpmap.stiffness.matrices import check_directions
-from rpmap.stiffness.study import ControlStudy, PoseSet, StudySummary, run_control_study
+from rpmap.stiffness.study import (
+    ControlOptions,
+    ControlStudy,
+    PoseSet,
+    StudySummary,
+    run_control_study,
+)
 from rpmap.stiffness.tasks import StiffnessTaskResult
 
 #: Poses per chunk of a study whose task solves an LP per pose (the max- tasks: about 1.5 ms per
@@ -61,11 +67,12 @@ def _part(pose_set: PoseSet, start: int, stop: int) -> PoseSet:
     return PoseSet(poses=pose_set.poses[start:stop], circle=pose_set.circle, angle=angle)
 
 
-def _check_directions(pose_set: PoseSet, options: dict[str, Any]) -> None:
+def _check_directions(pose_set: PoseSet, options: ControlOptions) -> None:
     """The K_S table of the whole study within the limits (a chunk checks only its own)."""
-    for key, option in (("n_directions", "--directions"), ("n_sweep", "--sweep")):
-        if options.get(key):
-            check_directions(len(pose_set.poses), int(options[key]), option)
+    counts = ((options.get("n_directions"), "--directions"), (options.get("n_sweep"), "--sweep"))
+    for count, option in counts:
+        if count:
+            check_directions(len(pose_set.poses), int(count), option)
 
 
 def _sent(pose_set: PoseSet) -> PoseSet:
@@ -85,7 +92,7 @@ class StudyChunks:
     task: str
     pose_set: PoseSet  # _sent(): a grid without its poses
     chunk_size: int
-    options: dict[str, Any]
+    options: ControlOptions
 
     def __call__(self, chunk_indices: Sequence[int]) -> list[tuple[int, ControlStudy]]:
         out = []
@@ -152,7 +159,7 @@ def study_stiffness(
     n_jobs: int = DEFAULT_N_JOBS,
     chunk_size: int | None = None,
     progress: bool = False,
-    **options: Any,
+    **options: Unpack[ControlOptions],
 ) -> ControlStudy:
     """:func:`rpmap.stiffness.study.run_control_study` of ``pose_set``, its poses solved in
     chunks by ``n_jobs`` worker processes (the same study for any ``n_jobs``, ``chunk_size``).
@@ -192,7 +199,7 @@ def study_stiffness(
     n_chunks = math.ceil(P / size)
     collected = _Collected(n_chunks)
     run_chunks(
-        StudyChunks(robot, task, _sent(pose_set), size, dict(options)),
+        StudyChunks(robot, task, _sent(pose_set), size, options.copy()),
         lambda: collected,
         n_chunks=n_chunks,
         chunk_size=size,
@@ -217,7 +224,7 @@ def study_stiffness_file(
     progress: bool = False,
     command: str = "",
     report_gear_scale: float | None = None,
-    **options: Any,
+    **options: Unpack[ControlOptions],
 ) -> StudySummary:
     """:func:`rpmap.stiffness.study.run_control_study` of ``pose_set`` written to the stiffness
     file ``out_path`` (layout in :mod:`rpmap.io.stiffness`), its poses solved in chunks by
@@ -287,7 +294,7 @@ def study_stiffness_file(
 
     done: list[StudySummary] = []
     run_chunks(
-        StudyChunks(robot, task, _sent(pose_set), chunk_size, dict(options)),
+        StudyChunks(robot, task, _sent(pose_set), chunk_size, options.copy()),
         open_writer,
         n_chunks=n_chunks,
         chunk_size=chunk_size,

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -134,7 +135,7 @@ class ControlStudy:
         """The printed summary (:meth:`StudySummary.lines`)."""
         return StudySummary.of(self.result, robot.n).lines(report_gear_scale)
 
-    def summary_record(self) -> dict:
+    def summary_record(self) -> dict[str, Any]:
         """The summary as a JSON-able dict (``--json``, :meth:`StudySummary.record`)."""
         return self.summary().record()
 
@@ -240,7 +241,7 @@ class StudySummary:
             )
         return lines
 
-    def record(self) -> dict:
+    def record(self) -> dict[str, Any]:
         """The summary as a JSON-able dict (``--json``)."""
         ka, kp = self.k_a11, self.k_p11
         any_ok = bool(ka.size)
@@ -255,6 +256,26 @@ class StudySummary:
             "mean_k_p11": float(np.mean(kp)) if any_ok else None,
             "positive_definite": self.n_positive_definite,
         }
+
+
+class ControlOptions(TypedDict, total=False):
+    """The keyword arguments of :func:`run_control_study` (the task's targets and options), as
+    the parallel jobs of :mod:`rpmap.jobs.stiffness` take them and pass them on."""
+
+    load: FloatArray | None
+    circle_load: float | None
+    direction: FloatArray | None
+    normal_to_circle: bool
+    k: float | None
+    target_upper: FloatArray | None
+    condition_on: str
+    T_max: FloatArray | None
+    no_T_max: bool
+    k_phi: FloatArray | None
+    gear_ratio: FloatArray | None
+    n_directions: int | None
+    n_sweep: int | None
+    singular_threshold: float | None
 
 
 def _per_pose(values: FloatArray, count: int) -> FloatArray:
@@ -482,6 +503,7 @@ def stiffness_at_poses(
 
 
 __all__ = [
+    "ControlOptions",
     "ControlStudy",
     "PoseSet",
     "StudySummary",
