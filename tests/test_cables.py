@@ -231,6 +231,63 @@ def test_tension_distribution_against_an_independent_qp(tmp_path):
         np.testing.assert_allclose(T[p], ref, rtol=1e-6, atol=1e-6)
 
 
+def _least_norm_in_box(J, F, lo, hi):
+    """min |T| with J T' = F and lo <= T <= hi for r = n - m = 2, by brute force (no solver):
+    T = T_p + N z with N an orthonormal null basis, so |T|^2 = |T_p|^2 + |z|^2 and z* is the point
+    of the polygon {z : lo <= T_p + N z <= hi} nearest the origin: the origin itself, its
+    projection onto one of the 2n edge lines, or a vertex of two of them."""
+    T_p = np.linalg.lstsq(J.T, F, rcond=None)[0]
+    N = null_space(J.T)
+    assert N.shape[1] == 2
+    A = np.vstack([N, -N])  # A z <= b
+    b = np.concatenate([hi - T_p, T_p - lo])
+    candidates = [np.zeros(2)]
+    for i in range(len(A)):
+        a = A[i]
+        candidates.append(a * b[i] / (a @ a))
+        for j in range(i + 1, len(A)):
+            M = np.array([A[i], A[j]])
+            if abs(np.linalg.det(M)) > 1e-12:
+                candidates.append(np.linalg.solve(M, [b[i], b[j]]))
+    scale = max(1.0, float(np.max(np.abs(hi))))
+    feasible = [z for z in candidates if np.all(A @ z <= b + 1e-9 * scale)]
+    assert feasible
+    z = min(feasible, key=lambda z: z @ z)
+    return T_p + N @ z
+
+
+def test_tension_distribution_of_a_spatial_cable_robot_against_brute_force(tmp_path):
+    """cubic_spatial (8 cables, 6 DOF, r = 2) along a line with the platform's own dynamics: the
+    drive forces of `rpmap trajectory` against the least-norm tensions found by enumerating the
+    candidate optima of the 2-D problem (no QP solver, no rpmap code but the kinematics)."""
+    robot_path = ROBOTS / "cubic_spatial.yaml"
+    cycle = tmp_path / "line.yaml"
+    cycle.write_text(
+        "time_step: 0.02\n"
+        "start: {x: 0.33, y: 0.44, z: 0.47, roll_deg: 0, pitch_deg: 0, yaw_deg: 0}\n"
+        "load: {constant: [0, 0, -9.81, 0, 0, 0]}\n"
+        "segments:\n  - line: {to: {x: 0.43, z: 0.5, yaw_deg: 5}, profile: constant, speed: 0.1}\n"
+    )
+    out = tmp_path / "traj.h5"
+    result = CliRunner().invoke(main, ["trajectory", str(robot_path), str(cycle), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    import h5py
+
+    with h5py.File(out, "r") as f:
+        T = np.asarray(f["T_a"][()])
+        X = np.asarray(f["X"][()])
+        F_X = np.asarray(f["F_X"][()])
+    robot = load_robot(robot_path)
+    kin = evaluate_kinematics(robot, robot.from_file_units(X), hessians=False)
+    lo, hi = np.asarray(robot.T_min, float), np.asarray(robot.T_max, float)
+    active = 0
+    for p in range(len(X)):
+        ref = _least_norm_in_box(kin.jacobian[p], F_X[p], lo, hi)
+        np.testing.assert_allclose(T[p], ref, rtol=1e-6, atol=1e-6 * float(np.max(hi)))
+        active += int(np.any(np.isclose(ref, lo, rtol=0, atol=1e-9)))
+    assert active > 0  # some points have cables at their lower bound: the bounds matter
+
+
 # --- cable stiffness ---------------------------------------------------------------------------
 
 

@@ -129,7 +129,7 @@ def test_planar_platform_off_centre_mass_by_hand():
     np.testing.assert_allclose(F, [force[0], force[1], torque], atol=1e-12)
 
 
-@pytest.mark.parametrize("name", ["crosshead", "octapod"])
+@pytest.mark.parametrize("name", ["crosshead", "octapod", "rus8"])  # rus8: spatial rotary legs
 def test_power_balance_on_shipped_robots(name, rng):
     robot = load_robot(ROBOTS / f"{name}.yaml")
     text = robot.text
