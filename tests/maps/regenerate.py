@@ -74,6 +74,7 @@ MAPS: dict[str, list[str]] = {
     # the robots of cables and spatial rotary drives (fixed signs: a cable's is +1): their own
     # grids where these are coarse, coarser ones where not
     "planar_cable4": ["robots/planar_cable4.yaml"],  # 17 x 13 x 5, the frame's centre included
+    "kntu_planar": ["robots/kntu_planar.yaml"],  # 17 x 17 x 7, the frame's centre included
     "point_cables5": ["robots/point_cables5.yaml"],  # 43 x 39 over the pentagon and around it
     "cogiro": [  # 7 x 5 x 9 at zero orientation; z = 4.5 puts the upper anchors above the exits
         "robots/cogiro.yaml",
