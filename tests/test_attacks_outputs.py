@@ -38,6 +38,7 @@ STORED_MAP = ROOT / "tests" / "maps" / "planar_3rr.areas.h5"
 #: A small grid of planar_3rr (coordinates x, y): 63 poses, a map in well under a second.
 SMALL_GRID = ["--grid", "x=-0.1:0.1:9", "--grid", "y=-0.1:0.1:7"]
 SUBPROCESS_SECONDS = 60
+DESIGN = ROOT / "designs" / "planar_4rr.yaml"
 
 
 @pytest.fixture
@@ -81,6 +82,7 @@ def _same_file_cases(p):
         (["simulate", r, c, "--csv", c], "--csv is the input CYCLE.yaml"),
         (["simulate", r, c, "-o", "X", "--csv", "X"], "-o and --csv are the same file"),
         (["plot", "simulation", m, "-o", m], "-o is the input RESULT.h5"),
+        (["robot", "import", "caspr", c, r, "-o", c], "-o is the input BODIES.xml"),
     ]
 
 
@@ -132,6 +134,7 @@ def test_writes_to_unwritable_places_are_one_line(inputs, tmp_path):
         (["trajectory", r, c, "--t-min", "0.02", "-o", missing / "t.h5", "-q"], missing / "t.h5"),
         (["trajectory", r, c, "--t-min", "0.02", "-o", t, "--csv", "/dev/full", "-q"], "/dev/full"),
         (["areas", r, *SMALL_GRID, "-j", "1", "-q", "-o", missing / "a.h5"], missing / "a.h5"),
+        (["design", DESIGN, "--maxiter", "1", "-o", missing / "d.h5"], missing / "d.h5"),
     ]
     for args, target in cases:
         result = run(args, list(inputs.values()))

@@ -4,7 +4,6 @@ Schema editors check robot and cycle files with."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import click
 import numpy as np
@@ -155,7 +154,8 @@ def caspr(bodies: str, cables: str, output: str, name: str | None) -> None:
     from rpmap.robot import load_robot_text
     from rpmap.robot.caspr import caspr_to_yaml
 
+    check_outputs({"BODIES.xml": bodies, "CABLES.xml": cables}, {"-o": output})
     text = caspr_to_yaml(bodies, cables, name)
     robot = load_robot_text(text, output)
-    Path(output).write_text(text)
+    write_bytes(output, text.encode())  # atomic: a failed write leaves no half-written file
     click.echo(f"wrote {output} ({robot.name}: n = {robot.n} cables, m = {robot.m})")

@@ -53,6 +53,7 @@ from rpmap.io.base import (
     write_grid,
     write_result,
 )
+from rpmap.outputfile import write_error
 
 JOURNAL_SUFFIX = ".journal"
 #: The unit of ``/parameters``: the variables are the numbers they set in the robot file.
@@ -70,14 +71,20 @@ class Journal:
 
     def __init__(self, out_path: str | os.PathLike, header: dict[str, Any]) -> None:
         self.path = journal_path(out_path)
-        self._file = open(self.path, "w", encoding="utf-8")  # noqa: SIM115 (closed by close())
-        self._file.write(json.dumps({"header": header}) + "\n")
-        self._file.flush()
+        try:
+            self._file = open(self.path, "w", encoding="utf-8")  # noqa: SIM115 (closed by close())
+            self._file.write(json.dumps({"header": header}) + "\n")
+            self._file.flush()
+        except OSError as e:  # a missing directory, no permission, a full disk: one line
+            raise write_error(self.path, e) from e
 
     def append(self, records: list[dict[str, Any]]) -> None:
-        for record in records:
-            self._file.write(json.dumps(record) + "\n")
-        self._file.flush()
+        try:
+            for record in records:
+                self._file.write(json.dumps(record) + "\n")
+            self._file.flush()
+        except OSError as e:
+            raise write_error(self.path, e) from e
 
     def close(self) -> None:
         self._file.close()
