@@ -77,5 +77,6 @@ nav:
       - rpmap.forces: api/rpmap.forces.md
       - rpmap.stiffness: api/rpmap.stiffness.md
       - rpmap.control: api/rpmap.control.md
+      - rpmap.design: api/rpmap.design.md
       - rpmap.io: api/rpmap.io.md
       - rpmap.errors: api/rpmap.errors.md

@@ -51,10 +51,17 @@ _LAZY: dict[str, str] = {
     "ForceDistributor": "rpmap.control",
     "SignScheduler": "rpmap.control",
     "simulate": "rpmap.control",
+    "DesignSpec": "rpmap.design",
+    "load_design": "rpmap.design",
+    "evaluate_design": "rpmap.design",
+    "design_robot": "rpmap.design",
+    "DesignFile": "rpmap.io",
 }
 
 __all__ = [
     "CapacityFile",
+    "DesignFile",
+    "DesignSpec",
     "DriveBounds",
     "ENGINES",
     "FeasibilityEngine",
@@ -75,7 +82,10 @@ __all__ = [
     "__version__",
     "build_axes",
     "compute_trajectory",
+    "design_robot",
+    "evaluate_design",
     "evaluate_kinematics",
+    "load_design",
     "load_robot",
     "load_robot_text",
     "make_engine",
@@ -87,11 +97,13 @@ __all__ = [
 
 if TYPE_CHECKING:
     from rpmap.control import ForceDistributor, SignScheduler, simulate
+    from rpmap.design import DesignSpec, design_robot, evaluate_design, load_design
     from rpmap.feasibility import ENGINES, DriveBounds, FeasibilityEngine, make_engine
     from rpmap.forces.trajectory import compute_trajectory
     from rpmap.grid import build_axes
     from rpmap.io import (
         CapacityFile,
+        DesignFile,
         MapFile,
         SimulationFile,
         StiffnessFile,

@@ -58,6 +58,9 @@ def test_site_builds_without_warnings(tmp_path):
         assert (tmp_path / "site" / "gallery" / f"{name}.png").is_file()
     api = (tmp_path / "site" / "api" / "rpmap.control" / "index.html").read_text()
     assert 'id="rpmap.control.ForceDistributor"' in api
+    api = (tmp_path / "site" / "api" / "rpmap.design" / "index.html").read_text()
+    for name in ("load_design", "evaluate_design", "design_robot", "DesignSpec"):
+        assert f'id="rpmap.design.{name}"' in api, name
 
 
 def test_gallery_shows_every_example_with_its_figure():

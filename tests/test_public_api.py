@@ -33,6 +33,8 @@ def test_every_public_name_resolves_and_dir_lists_it():
 
 def test_public_names_are_the_defining_modules_objects():
     from rpmap.control import ForceDistributor
+    from rpmap.design import design_robot, load_design
+    from rpmap.io.design import DesignFile
     from rpmap.io.results import read_result
     from rpmap.jobs import map_areas
     from rpmap.robot import load_robot
@@ -41,6 +43,8 @@ def test_public_names_are_the_defining_modules_objects():
     assert rpmap.map_areas is map_areas
     assert rpmap.read_result is read_result
     assert rpmap.ForceDistributor is ForceDistributor
+    assert rpmap.design_robot is design_robot and rpmap.load_design is load_design
+    assert rpmap.DesignFile is DesignFile
     assert issubclass(rpmap.ResultFileError, rpmap.RpmapError)
 
 

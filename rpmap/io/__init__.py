@@ -8,6 +8,7 @@
 - :mod:`rpmap.io.stiffness`: stiffness control studies (``rpmap stiffness control``);
 - :mod:`rpmap.io.trajectory`: work-cycle analyses (``rpmap trajectory``);
 - :mod:`rpmap.io.simulation`: closed-loop simulations (``rpmap simulate``);
+- :mod:`rpmap.io.design`: design searches (``rpmap design``);
 - :mod:`rpmap.io.results`: :func:`read_result`, one reader for any kind (by its ``format``).
 - :mod:`rpmap.io.workfile`: the work file ``OUT.partial`` of the chunked jobs (areas, capacity): a
   header, then one checksummed record per chunk, never rewritten (``--resume`` after any failure).
@@ -18,6 +19,7 @@ from __future__ import annotations
 from rpmap.io.areas import MapFile, MapHeader, MapWriter, create_map, read_map, resume_map
 from rpmap.io.base import KINDS, ResultKind, open_result
 from rpmap.io.capacity import CapacityFile, CapacityWriter, read_capacity
+from rpmap.io.design import DesignFile, read_design_file
 from rpmap.io.results import READERS, Result, read_result
 from rpmap.io.simulation import (
     SimulationFile,
@@ -38,6 +40,7 @@ __all__ = [
     "READERS",
     "CapacityFile",
     "CapacityWriter",
+    "DesignFile",
     "MapFile",
     "MapHeader",
     "MapWriter",
@@ -49,6 +52,7 @@ __all__ = [
     "create_map",
     "open_result",
     "read_capacity",
+    "read_design_file",
     "read_map",
     "read_result",
     "read_simulation_file",

@@ -8,12 +8,13 @@ from collections.abc import Callable
 from rpmap.io.areas import MapFile, read_map
 from rpmap.io.base import KINDS, attr_text, open_result
 from rpmap.io.capacity import CapacityFile, read_capacity
+from rpmap.io.design import DesignFile, read_design_file
 from rpmap.io.simulation import SimulationFile, read_simulation_file
 from rpmap.io.stiffness import StiffnessFile, read_stiffness_file
 from rpmap.io.trajectory import TrajectoryFile, read_trajectory_file
 
 #: Any result read back.
-Result = MapFile | CapacityFile | StiffnessFile | TrajectoryFile | SimulationFile
+Result = MapFile | CapacityFile | StiffnessFile | TrajectoryFile | SimulationFile | DesignFile
 
 #: The reader of each result kind (keys of :data:`rpmap.io.base.KINDS`).
 READERS: dict[str, Callable[[str | os.PathLike[str]], Result]] = {
@@ -22,6 +23,7 @@ READERS: dict[str, Callable[[str | os.PathLike[str]], Result]] = {
     "stiffness": read_stiffness_file,
     "trajectory": read_trajectory_file,
     "simulation": read_simulation_file,
+    "design": read_design_file,
 }
 
 
@@ -30,7 +32,8 @@ def read_result(path: str | os.PathLike[str]) -> Result:
 
     Returns the kind's reader object (:class:`~rpmap.io.areas.MapFile` for an areas map,
     :class:`~rpmap.io.capacity.CapacityFile`, :class:`~rpmap.io.stiffness.StiffnessFile`,
-    :class:`~rpmap.io.trajectory.TrajectoryFile`, :class:`~rpmap.io.simulation.SimulationFile`).
+    :class:`~rpmap.io.trajectory.TrajectoryFile`, :class:`~rpmap.io.simulation.SimulationFile`,
+    :class:`~rpmap.io.design.DesignFile`).
 
     Raises
     ------
