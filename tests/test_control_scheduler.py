@@ -38,15 +38,18 @@ def x_borders(mf, table):
     return [tuple(int(v) for v in ij) for ij in np.argwhere(hit)]
 
 
+@pytest.mark.parametrize("switch_at", ["dwell", "min-force"])
 @pytest.mark.parametrize("name", ["planar_4rr", "planar_3rr_of_4rr"])
-def test_dithering_across_map_borders_switches_only_for_real_crossings(name):
+def test_dithering_across_map_borders_switches_only_for_real_crossings(name, switch_at):
     robot, mf = load(name)
     allowed = np.ones(mf.n_signs, dtype=bool)
     if name == "planar_4rr":
         allowed[[5, 10]] = False  # +-+- and -+-+ are good everywhere: no border without them
     table = good_table(mf, allowed)
     xs, ys = mf.axes[0][1], mf.axes[1][1]
-    scheduler = SignScheduler(robot, areas=mf, candidates=np.flatnonzero(allowed).tolist())
+    scheduler = SignScheduler(
+        robot, areas=mf, candidates=np.flatnonzero(allowed).tolist(), switch_at=switch_at
+    )
     borders = x_borders(mf, table)
     assert len(borders) > 20
     shared_seen = disjoint_seen = 0
@@ -55,7 +58,8 @@ def test_dithering_across_map_borders_switches_only_for_real_crossings(name):
         middle = np.array([(xs[i] + xs[i + 1]) / 2, ys[j]])
         for t in range(CALLS):
             side = t % 2  # 0: left of the middle (grid pose i), 1: right (i + 1)
-            k = scheduler.sign_at(middle + [DITHER * (2 * side - 1), 0.0])
+            F_X = [1.0 + 0.5 * side, 0.0]  # |F_X| dithers too: a local minimum every 2nd call
+            k = scheduler.sign_at(middle + [DITHER * (2 * side - 1), 0.0], F_X)
             assert table[i + side, j, k], "the chosen sign vector is good at the pose"
         if (table[i, j] & table[i + 1, j]).any():
             shared_seen += 1
@@ -118,14 +122,14 @@ def test_dithering_across_an_exact_border_without_a_map():
     assert checked == 3
 
 
-def test_voluntary_switch_after_the_dwell():
+def shallow_then_deep():
+    """(robot, map, candidates, p, q, k1): k1 is the best sign vector at grid pose p and still
+    good at q, where another one is more than 2.2 times deeper (a voluntary switch is due)."""
     robot, mf = load("planar_4rr")
     allowed = np.ones(16, dtype=bool)
     allowed[[5, 10]] = False
     table = good_table(mf, allowed)
     depth = np.stack([distance_transform_edt(table[..., k]) for k in range(16)], axis=-1)
-    xs, ys = mf.axes[0][1], mf.axes[1][1]
-    dwell = 7
     # a pose p whose best sign k1 is still good but shallow at a pose q where another is deeper
     found = None
     for p in np.argwhere(table.any(-1)):
@@ -135,13 +139,46 @@ def test_voluntary_switch_after_the_dwell():
             found = p, np.argwhere(shallow)[0], k1
             break
     p, q, k1 = found
-    scheduler = SignScheduler(robot, areas=mf, candidates=np.flatnonzero(allowed).tolist(),
-                              hysteresis=dwell, margin=0.5)
-    assert scheduler.sign_at([xs[p[0]], ys[p[1]]]) == k1
-    seen = [scheduler.sign_at([xs[q[0]], ys[q[1]]]) for _ in range(dwell + 3)]
+    xs, ys = mf.axes[0][1], mf.axes[1][1]
+    candidates = np.flatnonzero(allowed).tolist()
+    return robot, mf, candidates, [xs[p[0]], ys[p[1]]], [xs[q[0]], ys[q[1]]], k1
+
+
+def test_voluntary_switch_after_the_dwell():
+    robot, mf, candidates, p, q, k1 = shallow_then_deep()
+    dwell = 7
+    scheduler = SignScheduler(robot, areas=mf, candidates=candidates, hysteresis=dwell, margin=0.5)
+    assert scheduler.sign_at(p) == k1
+    seen = [scheduler.sign_at(q) for _ in range(dwell + 3)]
     assert seen[: dwell - 1] == [k1] * (dwell - 1)
     assert seen[dwell - 1] != k1 and len(set(seen[dwell - 1:])) == 1
     assert scheduler.n_switches == 1
+
+
+@pytest.mark.parametrize("lowest", [3, 10, 15])
+def test_min_force_switch_waits_for_the_smallest_load(lowest):
+    robot, mf, candidates, p, q, k1 = shallow_then_deep()
+    dwell = 7
+    calls = 20
+    # |F_X| falls to its minimum at call `lowest`, then rises; mixed directions, one norm
+    size = 1.0 + np.abs(np.arange(calls) - lowest)
+    angle = np.linspace(0.0, 2.0, calls)
+    loads = size[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=1)
+    # oracle: due from call dwell - 1 (as with the dwell rule), then the first call whose |F_X|
+    # is not below the previous one's
+    expected = next(i for i in range(dwell - 1, calls) if size[i] >= size[i - 1])
+    assert expected == max(dwell - 1, lowest + 1)
+    runs = {}
+    for rule in ("dwell", "min-force"):
+        scheduler = SignScheduler(
+            robot, areas=mf, candidates=candidates, hysteresis=dwell, switch_at=rule
+        )
+        assert scheduler.sign_at(p) == k1
+        runs[rule] = [scheduler.sign_at(q, F) for F in loads]
+        assert scheduler.n_switches == 1
+    switched = {rule: seen.index(next(k for k in seen if k != k1)) for rule, seen in runs.items()}
+    assert switched == {"dwell": dwell - 1, "min-force": expected}
+    assert runs["min-force"][expected:] == runs["dwell"][expected:]  # the same target
 
 
 def test_deterministic_and_good_on_a_random_walk():
@@ -177,5 +214,7 @@ def test_no_good_sign_keeps_the_current_one_and_bad_arguments():
         SignScheduler(robot, candidates=[16])
     with pytest.raises(PoseError):
         SignScheduler(robot, margin=1.5)
+    with pytest.raises(PoseError):
+        SignScheduler(robot, switch_at="soon")
     with pytest.raises(PoseError):
         scheduler.sign_at([0.1, 0.2, 0.3])

@@ -25,7 +25,13 @@ Rule, at every call ``sign_at(X, F_X)``:
    Current s in G → keep it; count the calls in a row where it is *worse* than the best by the
    margin, ``score(current) < (1 − margin) · score(best)`` (an infinite best beats any finite
    score); after ``dwell`` such calls in a row switch to the best (the count restarts on any call
-   that is not worse, and on a switch).
+   that is not worse, and on a switch). With ``switch_at="min-force"`` the due switch waits,
+   as the trajectory planner places its switches where |F_X| is smallest
+   (:func:`rpmap.forces.search.plan_sign_switches`), until |F_X| (Euclidean, of the F_X given)
+   stops falling: it happens at the first call, once due, where |F_X| is not below the previous
+   call's — one call after a local minimum of |F_X|, which is seen only when |F_X| rises again
+   (at once when no F_X is given at this call or the previous one), so the drives whose sign
+   changes cross their backlash near the smallest load on the way. Only voluntary switches wait.
 4. G empty (no good sign vector at X, or X off the map's reachable poses) → keep the current s;
    with no current s, the signs of the minimum-norm forces ``J⁺(J⁺ᵀJ⁺)⁻¹F_X`` (the thesis's
    candidate set B) when F_X is given and J⁺(X) exists, else the lowest candidate index.
@@ -61,6 +67,8 @@ from rpmap.signs import parse_sign, sign_index, sign_vector
 DEFAULT_DWELL = 50
 #: Default relative margin of "worse": score(current) < (1 − margin) · score(best).
 DEFAULT_MARGIN = 0.5
+#: When a due voluntary switch happens: at once ("dwell"), or where |F_X| stops falling.
+SWITCH_RULES = ("dwell", "min-force")
 
 
 class SignScheduler:
@@ -80,6 +88,10 @@ class SignScheduler:
         before a switch (0: switch to the best as soon as it is better by the margin).
     margin
         Relative margin of "worse", in [0, 1).
+    switch_at
+        ``"dwell"``: a voluntary switch happens as soon as it is due; ``"min-force"``: once due,
+        at the first call where |F_X| is not below the previous call's (near the smallest
+        |F_X|; see the module docstring).
     T_min, T_max
         Bounds of the exact test without a map (default the robot's); ignored with a map (its
         bounds are those it was made with).
@@ -89,7 +101,7 @@ class SignScheduler:
     ResultFileError
         A map of another robot (drive count, coordinates) or an unreadable one.
     PoseError
-        Bad candidates, dwell or margin.
+        Bad candidates, dwell, margin or switch rule.
     """
 
     def __init__(
@@ -100,6 +112,7 @@ class SignScheduler:
         candidates: Sequence[int | str] | None = None,
         hysteresis: int = DEFAULT_DWELL,
         margin: float = DEFAULT_MARGIN,
+        switch_at: str = "dwell",
         T_min: npt.ArrayLike | None = None,
         T_max: npt.ArrayLike | None = None,
     ) -> None:
@@ -132,8 +145,12 @@ class SignScheduler:
             raise PoseError(f"hysteresis (dwell) must be an integer ≥ 0, got {hysteresis!r}")
         if not 0 <= margin < 1:
             raise PoseError(f"margin must be in [0, 1), got {margin!r}")
+        if switch_at not in SWITCH_RULES:
+            rules = ", ".join(SWITCH_RULES)
+            raise PoseError(f"switch_at must be one of {rules}, got {switch_at!r}")
         self.dwell = int(hysteresis)
         self.margin = float(margin)
+        self.switch_at = switch_at
         self.bounds = DriveBounds(
             robot.T_min if T_min is None else np.broadcast_to(T_min, (n,)),
             robot.T_max if T_max is None else np.broadcast_to(T_max, (n,)),
@@ -143,13 +160,15 @@ class SignScheduler:
         self.current: int | None = None
         self._worse = 0
         self._previous_good = np.zeros(0, dtype=np.int64)
+        self._previous_force: float | None = None
         self.n_switches = 0
 
     def reset(self) -> None:
-        """Forget the current sign vector and the dwell count."""
+        """Forget the current sign vector, the dwell count and the previous |F_X|."""
         self.current = None
         self._worse = 0
         self._previous_good = np.zeros(0, dtype=np.int64)
+        self._previous_force = None
         self.n_switches = 0
 
     def good_at(self, pose: npt.ArrayLike) -> npt.NDArray[np.int64]:
@@ -170,6 +189,8 @@ class SignScheduler:
             raise PoseError(f"F_X must have {self.robot.m} entries, got shape {F.shape}")
         good, scores = self._good_and_scores(X, F)
         previous, self._previous_good = self._previous_good, good
+        force = None if F is None else float(np.linalg.norm(F))
+        previous_force, self._previous_force = self._previous_force, force
         if good.size == 0:
             if self.current is None:
                 self.current = self._fallback(X, F)
@@ -192,11 +213,18 @@ class SignScheduler:
         top = scores[int(np.flatnonzero(good == best)[0])]
         if best != self.current and _worse(mine, top, self.margin):
             self._worse += 1
-            if self._worse >= self.dwell:
+            if self._worse >= self.dwell and self._force_allows(force, previous_force):
                 self._switch(best)
         else:
             self._worse = 0
         return self.current
+
+    def _force_allows(self, force: float | None, previous: float | None) -> bool:
+        """A due voluntary switch may happen now: always for "dwell"; for "min-force" once
+        |F_X| is no longer falling (or unknown)."""
+        if self.switch_at == "dwell" or force is None or previous is None:
+            return True
+        return force >= previous
 
     def _switch(self, k: int) -> None:
         self.current = k
