@@ -202,6 +202,35 @@ def test_cli_file_csv_and_plot_agree_with_the_library(tmp_path, crosshead, cross
     assert fig.stat().st_size > 10_000
 
 
+def test_plot_draws_the_motors_work_that_the_run_summed(tmp_path, monkeypatch):
+    """The energy panel: each motor's work from the file's u and θ; its end is the summary's
+    motor energy of the run one period shorter (the file has θ at the control instants only)."""
+    from rpmap.io.simulation import read_simulation_file
+    from rpmap.plotting import simulation as plotting
+
+    robot_file = ROOT / "robots" / "crosshead.yaml"
+    cycle_file = ROOT / "configs" / "crosshead_cycle.yaml"
+    args = ["simulate", robot_file, cycle_file, "--distribution", "min-norm", "--start", 0.9]
+    for name, duration in (("long", 0.02), ("short", 0.019)):
+        result = invoke([*args, "--duration", duration, "-o", tmp_path / f"{name}.h5"])
+        assert result.exit_code == 0, result.output
+    long, short = (read_simulation_file(tmp_path / f"{n}.h5") for n in ("long", "short"))
+    assert len(long.arrays["t"]) == len(short.arrays["t"]) + 1
+    work = long.motor_work()
+    assert work.shape == long.arrays["u"].shape and np.all(work[0] == 0)
+    assert np.all(np.abs(work[-1]) > 0)  # every motor works
+    scale = short.summary["motor_energy_abs"]
+    assert work[-1].sum() == pytest.approx(short.summary["motor_energy"], rel=0, abs=1e-9 * scale)
+    figures = []
+    monkeypatch.setattr(plotting, "save_figure", lambda fig, path: figures.append(fig) or path)
+    plotting.plot_simulation(long, tmp_path / "s.png")
+    (panel,) = [a for a in figures[0].axes if a.get_ylabel() == "motor work [J]"]
+    lines = {line.get_label(): line.get_ydata() for line in panel.get_lines()}
+    for k in range(work.shape[1]):
+        assert np.array_equal(lines[f"motor {k + 1}"], work[:, k])
+    assert np.allclose(lines["sum"], work.sum(axis=1), rtol=0, atol=1e-15 * scale)
+
+
 def test_reader_refuses_foreign_and_incomplete_files(tmp_path):
     import h5py
 

@@ -179,6 +179,22 @@ class SimulationFile:
         """The run's figures (see :class:`rpmap.control.simulation.SimulationSummary`)."""
         return self.attrs["summary"]
 
+    def motor_work(self) -> np.ndarray:
+        """Shape (N, n) J: the work each motor has done up to each sample,
+        ``W_k = Σ_{j<k} u_j (θ_{j+1} − θ_j)`` (exact: u is held over a period; θ in rad or m).
+
+        The file holds θ at the N control instants only, so the last period's work is not in
+        ``W``; the summary's ``motor_energy`` (the sum over the drives) includes it.
+        """
+        theta = np.array(self.arrays["theta"], dtype=float, copy=True)
+        units = [u.strip() for u in self.units["theta"].split(",")]
+        rotary = np.array([u.startswith("deg") for u in units])
+        theta[:, rotary] = np.radians(theta[:, rotary])
+        u = np.asarray(self.arrays["u"], dtype=float)
+        work = np.zeros_like(theta)
+        np.cumsum(u[:-1] * np.diff(theta, axis=0), axis=0, out=work[1:])
+        return work
+
     def to_xarray(self, max_bytes: int = XARRAY_MAX_BYTES) -> Any:
         """The simulation as an ``xarray.Dataset`` along ``t`` (s) with ``coordinate`` and
         ``drive``; the intervals without contact along ``interval`` (``no_contact_<name>``);

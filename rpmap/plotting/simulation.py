@@ -1,6 +1,7 @@
 """Figures of ``rpmap simulate`` results: tracking error, drive torques commanded and
-transmitted, intervals without gear contact (shaded), one panel per drive; and the tracking error
-over the backlash width for several distributions (``benchmarks/sweep_backlash.py``)."""
+transmitted, intervals without gear contact (shaded), one panel per drive, the motors' work; and
+the tracking error over the backlash width for several distributions
+(``benchmarks/sweep_backlash.py``)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,9 @@ NO_CONTACT_COLOUR = "tab:red"
 
 
 def plot_simulation(sf, path: str | Path) -> Path:
-    """Tracking error (top), then per drive τ_cmd (dashed) and τ with lost-contact intervals.
+    """Tracking error (top), then per drive τ_cmd (dashed) and τ with lost-contact intervals,
+    then the energy: each motor's work and their sum over time
+    (:meth:`rpmap.io.simulation.SimulationFile.motor_work`).
 
     Parameters
     ----------
@@ -32,8 +35,8 @@ def plot_simulation(sf, path: str | Path) -> Path:
     force_units = [u.strip() for u in sf.units["tau"].split(",")]
     error = np.asarray(a["error"], dtype=float)
     linear = np.array([u == "m" for u in units])
-    fig = new_figure(figsize=(8, 1.7 * n + 2.6))
-    grid = fig.add_gridspec(n + 1, 1, height_ratios=[1.3] + [1.0] * n, hspace=0.35)
+    fig = new_figure(figsize=(8, 1.7 * n + 4.0))
+    grid = fig.add_gridspec(n + 2, 1, height_ratios=[1.3] + [1.0] * n + [1.2], hspace=0.35)
     ax = fig.add_subplot(grid[0])
     ax.plot(
         t, 1e6 * np.linalg.norm(error[:, linear], axis=1), color="k", lw=1.2, label="|e| position"
@@ -67,8 +70,21 @@ def plot_simulation(sf, path: str | Path) -> Path:
         axk.grid(alpha=0.3)
         if k == 0:
             axk.legend(loc="upper right", fontsize="small", ncol=2)
-        if k == n - 1:
-            axk.set_xlabel("t [s]  (shaded: gear without contact)")
+    ax_energy = fig.add_subplot(grid[n + 1], sharex=ax)
+    work = sf.motor_work()
+    for k in range(n):
+        ax_energy.plot(t, work[:, k], color=f"C{k % 10}", lw=1.0, label=f"motor {k + 1}")
+    ax_energy.plot(t, work.sum(axis=1), color="k", lw=1.4, label="sum")
+    ax_energy.axhline(0, color="k", lw=0.5)
+    ax_energy.set_ylabel("motor work [J]")
+    ax_energy.set_title(
+        f"motors' work over the run: net {s['motor_energy']:.4g} J, "
+        f"sum of |work| per period {s['motor_energy_abs']:.4g} J",
+        fontsize="small",
+    )
+    ax_energy.legend(loc="upper left", fontsize="small", ncol=n + 1)
+    ax_energy.grid(alpha=0.3)
+    ax_energy.set_xlabel("t [s]  (torque panels shaded: gear without contact)")
     return save_figure(fig, path)
 
 
