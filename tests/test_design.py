@@ -11,11 +11,13 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+import rpmap
 from rpmap.cli import main
 from rpmap.design import design_robot, evaluate_design, load_design, pareto_front
 from rpmap.design import search as search_module
 from rpmap.design.expressions import ExpressionError, evaluate_expression, parse_expression
 from rpmap.io.areas import read_map
+from rpmap.io.capacity import read_capacity
 from rpmap.io.design import journal_path, read_design_file
 
 # A point platform held by three telescopic drives (n = 3, m = 2): the null space of J⁺ᵀ is one
@@ -122,9 +124,42 @@ def test_objective_equals_rpmap_areas_on_the_written_robot(tmp_path):
     assert reported == pytest.approx(mf.good_count.max() / np.prod(mf.shape), abs=1e-12)
     df = read_design_file(tmp_path / "d.h5")
     assert df.level[df.best] == 1 and df.objectives[df.best, 0] == reported
+    assert isinstance(rpmap.read_result(tmp_path / "d.h5"), rpmap.DesignFile)
     assert df.attrs["best_robot_yaml"] in best.read_text()
     assert df.attrs["robot_yaml"] == design.read_text()
     assert not journal_path(tmp_path / "d.h5").exists()
+
+
+def test_payload_equals_rpmap_capacity_on_the_written_robot(tmp_path):
+    # the triangle toy with the payload objective for a load set, over the poses of a disc: the
+    # reported payload must be what `rpmap capacity` gives on the --best-yaml robot (its own job
+    # and file), as max over s of the min margin over the disc's poses
+    text = TRIANGLE.replace(
+        "objectives: [coverage]",
+        "disc: {centre: [0.1, 0.0], radius: 0.45}\n"
+        "objectives:\n  - payload: {F: [0.5, -0.25], box: [1.0, 0.5]}",
+    )
+    design = write(tmp_path, text)
+    best = tmp_path / "best.yaml"
+    r = invoke(
+        ["design", design, "-o", tmp_path / "d.h5", "--seed", 2, "--maxiter", 2, "--popsize", 4,
+         "--best-yaml", best, "--json"]
+    )
+    assert r.exit_code == 0, r.output
+    summary = json.loads(r.output)
+    reported = summary["objectives"]["payload"]
+    assert summary["feasible"] and math.isfinite(reported)
+    load = ["--load", "0.5,-0.25", "--load-box", "1.0,0.5"]
+    r = invoke(["capacity", best, *load, "-o", tmp_path / "c.h5", "-j", 1, "-q"])
+    assert r.exit_code == 0, r.output
+    cf = read_capacity(tmp_path / "c.h5")
+    (_, xs, _), (_, ys, _) = cf.axes
+    x, y = np.meshgrid(xs, ys, indexing="ij")
+    disc = np.hypot(x - 0.1, y) <= 0.45
+    assert 0 < disc.sum() < disc.size and cf.reachable[disc].all()
+    margins = np.array([cf.margin(k)[disc] for k in range(len(cf.sign_strings))])  # (S, poses)
+    assert np.isfinite(margins).all()
+    assert reported == pytest.approx(margins.min(axis=1).max(), rel=1e-6, abs=1e-9)
 
 
 def test_same_seed_same_result_for_any_workers(tmp_path):
