@@ -3,7 +3,7 @@
 # required disc (centre of the shipped square, radius 0.35 m: the shipped workspace grid's
 # inscribed disc) where ONE sign vector keeps backlash closed with an anti-backlash reserve of
 # T_min = 2 N m (20 % of T_max) on every drive. The base square stays centred on the disc.
-#   rpmap design designs/planar_4rr.yaml -o planar_4rr.design.h5 --seed 1 --maxiter 20 \
+#   rpmap design designs/planar_4rr.yaml -o planar_4rr.design.h5 --seed 1 --maxiter 8 \
 #     --best-yaml planar_4rr.best.yaml
 robot:
   name: planar_4rr_design
