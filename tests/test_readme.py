@@ -61,3 +61,13 @@ def test_library_example_runs_in_memory(monkeypatch, tmp_path):
     m = scope["m"]
     assert m.coverage.shape == (2**scope["robot"].n,) and 0 < m.coverage.max() <= 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["robots"]  # the map wrote no file
+
+
+def test_design_example_gives_the_stated_coverage(monkeypatch, capsys):
+    section = README[README.index("## Design"):README.index("## Library")]
+    block = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    stated = re.search(r"# (\d+\.\d%): coverage of the disc", block).group(1)
+    assert f"**{stated[:-1]} %**" in section  # the figure the text gives
+    monkeypatch.chdir(ROOT)
+    exec(compile(block, "README design example", "exec"), {})
+    assert capsys.readouterr().out.strip() == stated
