@@ -75,6 +75,7 @@ RUNS = {
         "--duration",
         "0.005",
     ],
+    "design": ["design", ROOT / "designs" / "planar_4rr.yaml", "--maxiter", "1", "--popsize", "2"],
 }
 KIND = {"trajectory_mixed": "trajectory", "trajectory_on_map": "trajectory"}
 STORED_MAPS = sorted((ROOT / "tests" / "maps").glob("*.areas.h5"))
@@ -417,3 +418,24 @@ def test_missing_xarray_names_the_pip_extra(files, monkeypatch):
             reader.to_xarray()
     result = invoke(["export", files["areas"], "--format", "netcdf", "-o", "never.nc"])
     assert result.exit_code == 2 and 'pip install "rpmap[xarray]"' in result.stderr
+
+
+def test_design_to_xarray_matches_the_raw_datasets(files):
+    from rpmap.io.design import read_design_file
+
+    ds = read_design_file(files["design"]).to_xarray()
+    with h5py.File(files["design"], "r") as f:
+        assert ds["parameters"].dims == ("design", "variable")
+        assert list(ds["variable"].values) == [v.decode() for v in f["variable"][()]]
+        assert np.array_equal(ds["parameters"].values, f["parameters"][()])
+        for name in f["objectives"]:
+            raw = f["objectives"][name]
+            assert np.array_equal(ds[f"objective_{name}"].values, raw[()])
+            assert ds[f"objective_{name}"].attrs["unit"] == raw.attrs["unit"]
+        for name in f["constraints"]:
+            assert np.array_equal(ds[f"constraint_{name}"].values, f["constraints"][name][()])
+        for name in ("feasible", "generation", "level", "pareto"):
+            assert np.array_equal(ds[name].values, f[name][()]), name
+            assert ds[name].dims == ("design",)
+        assert ds.attrs["best"] == f.attrs["best"]
+    assert "units" not in ds["parameters"].attrs  # mixed: each variable its robot-file unit

@@ -34,7 +34,7 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -42,18 +42,25 @@ from rpmap.errors import ResultFileError
 from rpmap.grid import MapAxis
 from rpmap.io.base import (
     READ_ERRORS,
+    XARRAY_MAX_BYTES,
     add_coordinate,
     add_dimension,
     attach_dimensions,
     attr_text,
+    check_xarray_size,
     open_result,
     plain_attrs,
     read_grid,
+    require_xarray,
     string_dtype,
+    variable_attrs,
     write_grid,
     write_result,
 )
 from rpmap.outputfile import write_error
+
+if TYPE_CHECKING:
+    import xarray  # optional: pip install "rpmap[xarray]"
 
 JOURNAL_SUFFIX = ".journal"
 #: The unit of ``/parameters``: the variables are the numbers they set in the robot file.
@@ -132,11 +139,57 @@ class DesignFile:
     constraint_names: tuple[str, ...]
     axes: tuple[MapAxis, ...]
     attrs: dict[str, Any]
+    objective_units: tuple[str, ...] = ()
 
     @property
     def best(self) -> int:
         """Row of the best design (confirmed on the full grid)."""
         return int(self.attrs["best"])
+
+    def to_xarray(self, max_bytes: int = XARRAY_MAX_BYTES) -> xarray.Dataset:
+        """The search as an ``xarray.Dataset`` along ``design`` (evaluation order) with
+        ``variable`` (the design variables' names): ``parameters`` (design, variable),
+        ``objective_<name>`` and ``constraint_<name>`` (design), ``feasible``, ``generation``,
+        ``level``, ``pareto``; ``units`` attrs (none on ``parameters``: each variable has the
+        unit of the robot-file value it sets); the root attrs as attrs.
+
+        Raises
+        ------
+        RpmapError
+            xarray is not installed (``pip install "rpmap[xarray]"``).
+        ResultFileError
+            The arrays would take more than ``max_bytes``.
+        """
+        xr = require_xarray()
+        columns = (self.parameters, self.objectives, self.constraints, self.feasible,
+                   self.generation, self.level, self.pareto)  # fmt: skip
+        check_xarray_size("design", sum(np.asarray(c).nbytes for c in columns), max_bytes)
+        E = int(self.feasible.shape[0])
+        coords: dict[str, Any] = {
+            "design": ("design", np.arange(E), variable_attrs("1", "evaluated design")),
+            "variable": ("variable", list(self.names), variable_attrs("1", "design variable")),
+        }
+        data: dict[str, Any] = {
+            "parameters": (("design", "variable"), self.parameters,
+                           {"long_name": "design variables", "unit": PARAMETER_UNIT}),
+        }  # fmt: skip
+        units = self.objective_units or ("",) * len(self.objective_names)
+        for k, (name, unit) in enumerate(zip(self.objective_names, units, strict=True)):
+            data[f"objective_{name}"] = (
+                "design", self.objectives[:, k], variable_attrs(unit, f"objective {name}")
+            )
+        for k, name in enumerate(self.constraint_names):
+            data[f"constraint_{name}"] = (
+                "design", self.constraints[:, k], variable_attrs("1", f"constraint {name}")
+            )
+        for name, values, long_name in (
+            ("feasible", self.feasible, "every constraint holds"),
+            ("generation", self.generation, "generation of the search (0: initial population)"),
+            ("level", self.level, "grid level (0: coarse, 1: full required grid)"),
+            ("pareto", self.pareto, "non-dominated among the feasible coarse-grid designs"),
+        ):
+            data[name] = ("design", values, variable_attrs("1", long_name))
+        return xr.Dataset(data, coords=coords, attrs=dict(self.attrs))
 
 
 def write_design_file(
@@ -205,6 +258,10 @@ def read_design_file(path: str | os.PathLike) -> DesignFile:
                 data[group] = np.stack(
                     [f[group][name][()] for name in labels[group]], axis=1
                 ).astype(float)
+            objective_units = tuple(
+                attr_text(f["objectives"][name].attrs.get("unit", ""))
+                for name in labels["objectives"]
+            )
             attrs = plain_attrs(f)
             axes = read_grid(f, str(path))
         except READ_ERRORS as e:
@@ -222,6 +279,7 @@ def read_design_file(path: str | os.PathLike) -> DesignFile:
         constraint_names=labels["constraints"],
         axes=axes,
         attrs=attrs,
+        objective_units=objective_units,
     )
 
 
