@@ -111,6 +111,16 @@ def test_simulate_kinematics_stiffness_json(tmp_path):
         ["stiffness", "eval", PLANAR_4RR, "--pose", "0.2,0.2", "--forces", "5,5,5,5"]
     )
     assert isinstance(stiff, list) and len(stiff) == 1
+    out = tmp_path / "c.h5"
+    control, _ = run_json(
+        ["stiffness", "control", PLANAR_4RR, "--task", "max-k11", "--load", "4,4"]
+        + ["--grid", "x=0.0:0.5:4", "--grid", "y=0.0:0.5:3", "-o", out]
+    )
+    keys = {"task", "condition_on", "n_equations", "criterion", "status_counts", "mean_k_a11",
+            "mean_abs_k_a11", "mean_k_p11", "positive_definite", "output"}  # fmt: skip
+    assert set(control) == keys  # the keys docs/json.md lists
+    assert control["task"] == "max-k11" and control["output"] == str(out)
+    assert sum(control["status_counts"].values()) == 12
 
 
 def test_json_tool_parses_stdout_of_a_real_process():
