@@ -385,17 +385,6 @@ def create_capacity_work(
     return CapacityWriter(path, work, layout, started)
 
 
-def capacity_work_chunk_size(path: str | os.PathLike) -> int | None:
-    """The chunk size stored in the work file ``path + ".partial"``, or None (no readable one)."""
-    work = partial_path(path)
-    if not work.exists():
-        return None
-    try:
-        return read_header_image(work, "capacity")[1]
-    except ResultFileError:
-        return None
-
-
 def resume_capacity_work(
     path: str | os.PathLike,
     root_attrs: dict[str, Any],

@@ -508,17 +508,6 @@ def create_stiffness_work(path: str | os.PathLike, layout: StiffnessLayout) -> S
     return StiffnessWriter(path, work, layout, started)
 
 
-def stiffness_work_chunk_size(path: str | os.PathLike) -> int | None:
-    """The chunk size stored in the work file ``path + ".partial"``, or None (no readable one)."""
-    work = partial_path(path)
-    if not work.exists():
-        return None
-    try:
-        return read_header_image(work, "stiffness")[1]
-    except ResultFileError:
-        return None
-
-
 def resume_stiffness_work(path: str | os.PathLike, layout: StiffnessLayout) -> StiffnessWriter:
     """Reopen the work file of an interrupted stiffness study with the same definition (its
     valid chunk records count as done; a torn one is dropped and its chunk computed again).
@@ -668,6 +657,5 @@ __all__ = [
     "resume_stiffness_work",
     "stiffness_layout",
     "stiffness_units",
-    "stiffness_work_chunk_size",
     "write_stiffness_study",
 ]

@@ -45,7 +45,7 @@ import h5py
 import numpy as np
 
 from rpmap.errors import ResultFileError
-from rpmap.io.base import KINDS, READ_ERRORS, attr_text, set_attrs, start_result
+from rpmap.io.base import KINDS, READ_ERRORS, attr_text, partial_path, set_attrs, start_result
 from rpmap.outputfile import write_error
 
 #: First bytes of every work file (the version is the last character).
@@ -490,6 +490,18 @@ def read_header_image(work: str | os.PathLike, kind: str) -> tuple[str, int, str
         raise ResultFileError(
             f"{work}: damaged work file ({' '.join(str(e).split())}); run without --resume"
         ) from e
+
+
+def stored_chunk_size(out_path: str | os.PathLike, kind: str) -> int | None:
+    """The chunk size stored in the work file ``out_path + ".partial"`` of a ``kind`` result, or
+    None (no work file, or none readable: the run then refuses it when resuming)."""
+    work = partial_path(out_path)
+    if not work.exists():
+        return None
+    try:
+        return read_header_image(work, kind)[1]
+    except ResultFileError:
+        return None
 
 
 def _damaged(path: Path, why: str) -> ResultFileError:

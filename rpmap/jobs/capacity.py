@@ -35,11 +35,11 @@ from rpmap.io.capacity import (
     CapacityChunk,
     CapacityFile,
     CapacityWriter,
-    capacity_work_chunk_size,
     create_capacity_work,
     read_capacity,
     resume_capacity_work,
 )
+from rpmap.io.workfile import stored_chunk_size
 from rpmap.jobs.areas import DEFAULT_SINGULAR_THRESHOLD
 from rpmap.jobs.cost import capacity_task_poses
 from rpmap.jobs.runner import DEFAULT_N_JOBS, run_chunks
@@ -164,7 +164,7 @@ def map_capacity(
     F, ball, box = check_load(load, 1, m)
     load = LoadSet(F=F[0], ball=ball, box=box)
     if chunk_size is None:
-        stored = capacity_work_chunk_size(out_path) if resume else None
+        stored = stored_chunk_size(out_path, "capacity") if resume else None
         chunk_size = stored if stored is not None else DEFAULT_CHUNK_SIZE
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")

@@ -30,8 +30,8 @@ from rpmap.io.stiffness import (
     create_stiffness_work,
     resume_stiffness_work,
     stiffness_layout,
-    stiffness_work_chunk_size,
 )
+from rpmap.io.workfile import stored_chunk_size
 from rpmap.jobs.runner import DEFAULT_N_JOBS, run_chunks
 from rpmap.robot import Robot
 from rpmap.stiffness.matrices import check_directions
@@ -274,7 +274,7 @@ def study_stiffness_file(
     _check_directions(pose_set, options)
     P = len(pose_set.poses)
     if chunk_size is None:
-        stored = stiffness_work_chunk_size(out_path) if resume else None
+        stored = stored_chunk_size(out_path, "stiffness") if resume else None
         chunk_size = study_chunk_size(task, options.get("n_sweep")) if stored is None else stored
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
