@@ -498,6 +498,42 @@ def pack_result(result: FeasibilityResult) -> tuple[np.ndarray, np.ndarray]:
     return pack_bits(result.good, result.undecided)
 
 
+class OneSolvePerSign:
+    """What the solver engines (qp, lp) share: one solve per pose and canonical sign vector
+    under the interpreter — its cost model and the bit-packed :meth:`test_bits`. A subclass sets
+    :attr:`seconds_per_solve` and implements :meth:`test`."""
+
+    #: Wall time of one solve on this project's machine (measured; see the engine's module), s.
+    seconds_per_solve: float = 1e-4
+
+    def runs_in_threads(self, n: int, m: int) -> bool:
+        """False: the solvers hold the interpreter (worker processes)."""
+        return False
+
+    def seconds_per_pose(self, n: int, m: int, compiled: bool = True) -> float:
+        """:attr:`seconds_per_solve` per canonical sign vector."""
+        return self.seconds_per_solve * 2.0 ** (n - 1)
+
+    def solves_per_pose(self, n: int) -> int:
+        """One solve per canonical sign vector: 2**(n − 1)."""
+        return 2 ** (n - 1)
+
+    def test(
+        self, jacobians: FloatArray, bounds: DriveBounds, admissible: BoolArray | None = None
+    ) -> FeasibilityResult:
+        raise NotImplementedError
+
+    def test_bits(
+        self,
+        jacobians: FloatArray,
+        bounds: DriveBounds,
+        compiled: bool = True,
+        admissible: BoolArray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`test`, bit-packed (see :meth:`FeasibilityEngine.test_bits`)."""
+        return pack_result(self.test(jacobians, bounds, admissible))
+
+
 def check_jacobians(jacobians: npt.ArrayLike, bounds: DriveBounds) -> FloatArray:
     """Validate the engines' input and return it as a float64 (P, n, m) array.
 

@@ -63,10 +63,10 @@ from rpmap.feasibility.base import (
     DriveBounds,
     FeasibilityResult,
     FloatArray,
+    OneSolvePerSign,
     ScaledTests,
     canonical_tests,
     classify_solutions,
-    pack_result,
     polish_point,
     retry_each_undecided,
     verify_infeasibility,
@@ -372,7 +372,7 @@ class BlockLP:
         return T, y
 
 
-class LPEngine:
+class LPEngine(OneSolvePerSign):
     """Feasibility LP per pose and canonical sign vector, with one retry by another method.
 
     Parameters
@@ -388,6 +388,8 @@ class LPEngine:
     retry_options
         linprog options of the retry.
     """
+
+    seconds_per_solve = SECONDS_PER_LP
 
     name = "lp"
     max_force_ratio = MAX_FORCE_RATIO
@@ -436,28 +438,6 @@ class LPEngine:
             if options:
                 out[key] = {str(k): v for k, v in sorted(options.items())}
         return out
-
-    def runs_in_threads(self, n: int, m: int) -> bool:
-        """False: the LPs run in HiGHS under the interpreter's control (worker processes)."""
-        return False
-
-    def seconds_per_pose(self, n: int, m: int, compiled: bool = True) -> float:
-        """``SECONDS_PER_LP`` per canonical sign vector."""
-        return SECONDS_PER_LP * 2.0 ** (n - 1)
-
-    def solves_per_pose(self, n: int) -> int:
-        """One LP per canonical sign vector: 2**(n − 1)."""
-        return 2 ** (n - 1)
-
-    def test_bits(
-        self,
-        jacobians: FloatArray,
-        bounds: DriveBounds,
-        compiled: bool = True,
-        admissible: BoolArray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`test`, bit-packed (see :meth:`FeasibilityEngine.test_bits`)."""
-        return pack_result(self.test(jacobians, bounds, admissible))
 
     def test(
         self, jacobians: FloatArray, bounds: DriveBounds, admissible: BoolArray | None = None

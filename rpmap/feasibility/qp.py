@@ -71,11 +71,11 @@ from rpmap.feasibility.base import (
     DriveBounds,
     FeasibilityResult,
     FloatArray,
+    OneSolvePerSign,
     ScaledTests,
     canonical_tests,
     classify_solutions,
     decide_each_sign,
-    pack_result,
     polish_point,
     retry_each_undecided,
     verify_infeasibility,
@@ -285,7 +285,7 @@ class PiqpWorkspace:
         return T, y, status
 
 
-class QPEngine:
+class QPEngine(OneSolvePerSign):
     """The thesis's minimum-norm QP per pose and canonical sign vector, via qpsolvers.
 
     Parameters
@@ -305,6 +305,8 @@ class QPEngine:
     SolverError
         A named solver is not installed (the message says which ``pip install`` fixes it).
     """
+
+    seconds_per_solve = SECONDS_PER_QP
 
     name = "qp"
     max_force_ratio = MAX_FORCE_RATIO
@@ -351,28 +353,6 @@ class QPEngine:
             if options:
                 out[key] = {str(k): v for k, v in sorted(options.items())}
         return out
-
-    def runs_in_threads(self, n: int, m: int) -> bool:
-        """False: the QP solvers hold the interpreter (worker processes)."""
-        return False
-
-    def seconds_per_pose(self, n: int, m: int, compiled: bool = True) -> float:
-        """``SECONDS_PER_QP`` per canonical sign vector."""
-        return SECONDS_PER_QP * 2.0 ** (n - 1)
-
-    def solves_per_pose(self, n: int) -> int:
-        """One QP per canonical sign vector: 2**(n − 1)."""
-        return 2 ** (n - 1)
-
-    def test_bits(
-        self,
-        jacobians: FloatArray,
-        bounds: DriveBounds,
-        compiled: bool = True,
-        admissible: BoolArray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`test`, bit-packed (see :meth:`FeasibilityEngine.test_bits`)."""
-        return pack_result(self.test(jacobians, bounds, admissible))
 
     def test(
         self, jacobians: FloatArray, bounds: DriveBounds, admissible: BoolArray | None = None
