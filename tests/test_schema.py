@@ -48,6 +48,7 @@ CYCLE_FILES = sorted(
 #: Each shipped cycle with the robot it is written for.
 CYCLE_ROBOT = {
     "circle_3rr.yaml": "planar_3rr.yaml",
+    "circle_3rr_timed.yaml": "planar_3rr_masses.yaml",
     "crosshead_cycle.yaml": "crosshead.yaml",
     "octapod_cycle.yaml": "octapod.yaml",
 }

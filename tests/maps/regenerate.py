@@ -27,6 +27,7 @@ MAPS_DIR = Path(__file__).resolve().parent
 #: keep the degenerate symmetric poses on the grid, and the engine.
 MAPS: dict[str, list[str]] = {
     "planar_3rr": ["robots/planar_3rr.yaml"],
+    "planar_3rr_masses": ["robots/planar_3rr_masses.yaml"],  # planar_3rr's geometry, with masses
     "planar_4rr": ["robots/planar_4rr.yaml"],  # 36 x 36, the centre (0.25, 0.25) on the grid
     "planar_3rr_of_4rr": ["robots/planar_3rr_of_4rr.yaml"],
     "sliding_star": [
