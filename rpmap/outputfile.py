@@ -23,7 +23,7 @@ import io
 import os
 import resource
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Collection, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
@@ -46,22 +46,32 @@ def _same_file(a: Path, b: Path) -> bool:
 
 
 def check_outputs(
-    inputs: Mapping[str, PathLike | None], outputs: Mapping[str, PathLike | None]
+    inputs: Mapping[str, PathLike | None],
+    outputs: Mapping[str, PathLike | None],
+    stdout: Collection[str] = (),
 ) -> None:
-    """Refuse outputs that are inputs, or two outputs that are one file.
+    """Refuse outputs that are inputs, two outputs that are one file, and ``-`` for an output
+    that cannot go to standard output.
 
     Parameters
     ----------
     inputs, outputs
         What the command reads and writes, by how the user named it (``"ROBOT.yaml"``,
-        ``"--areas"``, ``"-o"``) → path; None (an option not given) and ``"-"`` (stdout) are
-        skipped.
+        ``"--areas"``, ``"-o"``) → path; None (an option not given) is skipped.
+    stdout
+        The outputs that may be ``-``, standard output (text: CSV, JSON Schema); ``-`` for any
+        other (an HDF5 result, a figure) is refused rather than written as a file named ``-``.
 
     Raises
     ------
     OutputFileError
         ``-o R.yaml: is the input ROBOT.yaml; nothing was written`` (or ``-o X and --csv X: ...``).
     """
+    for name, p in outputs.items():
+        if p is not None and str(p) == "-" and name not in stdout:
+            raise OutputFileError(
+                f"{name} -", "this output is a file, not standard output; give a file name"
+            )
     given_in = [(name, Path(p)) for name, p in inputs.items() if p is not None and str(p) != "-"]
     given_out = [(name, Path(p)) for name, p in outputs.items() if p is not None and str(p) != "-"]
     for k, (out_name, out_path) in enumerate(given_out):

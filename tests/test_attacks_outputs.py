@@ -95,6 +95,26 @@ def test_no_command_writes_over_its_input(inputs):
         assert files_in(folder) == before, args  # no output, no work file
 
 
+def test_dash_for_a_file_output_is_refused_not_written(inputs, monkeypatch):
+    """``-o -`` where the output is an HDF5 result or a figure: one line, nothing written (no
+    file named ``-``, no work file)."""
+    folder = inputs["robot"].parent
+    monkeypatch.chdir(folder)
+    r, c, m = inputs["robot"], inputs["cycle"], inputs["map"]
+    for args in (
+        ["areas", r, *SMALL_GRID, "-q", "-o", "-"],
+        ["capacity", r, "-q", "-o", "-"],
+        ["trajectory", r, c, "--t-min", "0.02", "-q", "-o", "-"],
+        ["stiffness", "control", r, "--task", "isotropic", "-o", "-"],
+        ["plot", "coverage", m, "-o", "-"],
+        ["robot", "draw", r, "-o", "-"],
+    ):
+        before = files_in(folder)
+        result = run(args, list(inputs.values()))
+        assert_one_line_error(result, "-o -", "not standard output")
+        assert files_in(folder) == before, args
+
+
 def test_dash_is_stdout_never_a_file_of_that_name(inputs, monkeypatch):
     """``-o -`` / ``--csv -`` write to stdout: a file named ``-`` (here even the input cycle) is
     neither refused as the same file nor written."""

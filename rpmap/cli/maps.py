@@ -54,7 +54,7 @@ def export(map_file: str, output: str, fmt: str, as_json: bool) -> None:
 
     if as_json and output == "-":
         raise RpmapError("--json prints to stdout: give -o a file name")
-    check_outputs({"MAP_FILE": map_file}, {"-o": output})
+    check_outputs({"MAP_FILE": map_file}, {"-o": output}, stdout=("-o",))
     if fmt == "netcdf":
         if output == "-":
             raise click.UsageError("--format netcdf writes a file: give -o OUT.nc")

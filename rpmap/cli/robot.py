@@ -117,7 +117,7 @@ def schema(robot_file: str | None, cycle: bool, output: str) -> None:
 
     if robot_file is not None and not cycle:
         raise RpmapError(f"{robot_file}: a robot file is read only with --cycle (its coordinates)")
-    check_outputs({"ROBOT.yaml": robot_file}, {"-o": output})
+    check_outputs({"ROBOT.yaml": robot_file}, {"-o": output}, stdout=("-o",))
     if cycle:
         keys = open_robot(robot_file).file_coordinate_names() if robot_file else None
         document = cycle_schema(keys)

@@ -175,6 +175,7 @@ def simulate(
             "-o": Path(output) if output else Path(Path(cycle_file).stem + ".simulation.h5"),
             "--csv": csv_file,
         },
+        stdout=("--csv",),
     )
     robot = load_robot(robot_file)
     cycle: CycleDescription | CycleSamples

@@ -144,6 +144,7 @@ def trajectory(
     check_outputs(
         {"ROBOT.yaml": robot_file, "CYCLE.yaml": cycle_file, "--areas": areas_file},
         {"-o": out, "--csv": csv_file},
+        stdout=("--csv",),
     )
     robot = load_robot(robot_file)
     robot_text = Path(robot_file).read_text(encoding="utf-8")
