@@ -12,7 +12,6 @@ ends. Only the interpreter's own start-up, before this module runs, is outside r
 
 import os
 import signal
-import sys
 
 #: Exit status of a command ended by Ctrl-C (128 + SIGINT, as a shell reports it).
 INTERRUPTED = 130

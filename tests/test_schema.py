@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import copy
 import json
-from collections import defaultdict
 import re
 import subprocess
 import sys
+from collections import defaultdict
 from functools import cache
 
 import jsonschema

@@ -32,7 +32,6 @@ import numpy.typing as npt
 
 from rpmap._typing import FloatArray
 from rpmap.errors import PoseError
-from rpmap.limits import MAX_PERTURBED_CYCLES, MAX_PERTURBED_POINTS
 from rpmap.forces.distribution import (
     DEFAULT_SOLVER,
     STATUS_SOLVED,
@@ -41,6 +40,7 @@ from rpmap.forces.distribution import (
     _as_sign,
     distribute_forces,
 )
+from rpmap.limits import MAX_PERTURBED_CYCLES, MAX_PERTURBED_POINTS
 
 #: Default relative perturbation of F_X (the thesis: up to 50 %).
 DEFAULT_FRACTION = 0.5
