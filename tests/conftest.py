@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+import time
 from pathlib import Path
 
 import h5py
@@ -43,3 +46,30 @@ def resolve_references(f: h5py.File, value):
         if any(isinstance(x, h5py.Reference | np.ndarray) for x in value.reshape(-1)):
             return [resolve_references(f, x) for x in value.reshape(-1)]
     return value
+
+
+def kill_after_chunks(command, work: Path, chunks: int = 3, **popen) -> int:
+    """Start ``command``, SIGKILL it once its work file ``work`` holds ``chunks`` finished chunks
+    (peeked at while it is written), and return how many it held then (fewer: the run finished
+    or wrote nothing within 60 s)."""
+    from rpmap.errors import ResultFileError
+    from rpmap.io.workfile import work_progress
+
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, **popen)
+    done = 0
+    deadline = time.monotonic() + 60
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if work.exists():
+                try:  # read the work file while it is written (we only peek)
+                    done = int(np.count_nonzero(work_progress(work)))
+                except ResultFileError:
+                    pass
+                if done >= chunks:
+                    break
+            time.sleep(0.01)
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        proc.stderr.close()
+    return done

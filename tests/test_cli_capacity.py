@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import h5py
@@ -24,7 +22,7 @@ from rpmap.io.workfile import work_progress
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import load_robot
 from rpmap.signs import sign_matrix
-from tests.conftest import resolve_references
+from tests.conftest import kill_after_chunks, resolve_references
 
 ROOT = Path(__file__).resolve().parent.parent
 PLANAR_3RR = ROOT / "robots" / "planar_3rr.yaml"
@@ -316,26 +314,7 @@ def test_sigkill_leaves_no_accepted_file_and_resume_equals_an_uninterrupted_run(
     out = tmp_path / "killed.capacity.h5"
     work = Path(f"{out}.partial")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}  # the subprocess imports this checkout
-    proc = subprocess.Popen(
-        _capacity_command(out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT,
-        env=env,
-    )
-    done = 0
-    deadline = time.monotonic() + 60
-    try:
-        while time.monotonic() < deadline and proc.poll() is None:
-            if work.exists():
-                try:  # read the work file while it is written (we only peek)
-                    done = int(np.count_nonzero(work_progress(work)))
-                except ResultFileError:
-                    pass
-                if done >= 3:
-                    break
-            time.sleep(0.01)
-    finally:
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
-        proc.stderr.close()
+    done = kill_after_chunks(_capacity_command(out), work, cwd=ROOT, env=env)
     assert done >= 3, "the run finished or wrote no chunk before it could be killed"
     assert not out.exists() and work.exists()
     chunk_done = work_progress(work)

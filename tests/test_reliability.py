@@ -8,7 +8,6 @@ Every user error must be one line on stderr and exit status 2; never a traceback
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -24,7 +23,7 @@ from rpmap.cli import main
 from rpmap.errors import ResultFileError
 from rpmap.io.areas import partial_path, read_map
 from rpmap.io.workfile import work_progress
-from tests.conftest import resolve_references
+from tests.conftest import kill_after_chunks, resolve_references
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = ROOT / "robots"
@@ -366,25 +365,7 @@ def _areas_command(out: Path, *extra: str) -> list[str]:
 def test_sigkill_leaves_no_accepted_file_and_resume_completes_it(tmp_path):
     out = tmp_path / "killed.h5"
     work = partial_path(out)
-    proc = subprocess.Popen(
-        _areas_command(out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=tmp_path
-    )
-    done = 0
-    deadline = time.monotonic() + 60
-    try:
-        while time.monotonic() < deadline and proc.poll() is None:
-            if work.exists():
-                try:  # read the work file while it is written (we only peek)
-                    done = int(np.count_nonzero(work_progress(work)))
-                except ResultFileError:
-                    pass
-                if done >= 3:
-                    break
-            time.sleep(0.01)
-    finally:
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
-        proc.stderr.close()
+    done = kill_after_chunks(_areas_command(out), work, cwd=tmp_path)
     assert done >= 3, "the run finished or wrote no chunk before it could be killed"
     assert not out.exists() and work.exists()
     chunk_done = work_progress(work)

@@ -5,10 +5,8 @@ resume of another definition refused in one line."""
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +20,7 @@ from rpmap.io.workfile import work_progress
 from rpmap.jobs.stiffness import study_stiffness_file
 from rpmap.robot import load_robot
 from rpmap.stiffness.study import grid_poses, run_control_study
+from tests.conftest import kill_after_chunks
 from tests.test_cli_capacity import assert_same_capacity_files
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -100,26 +99,7 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run_and_another_definition_
     out = tmp_path / "killed.stiffness.h5"
     work = Path(f"{out}.partial")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}  # the subprocess imports this checkout
-    proc = subprocess.Popen(
-        _control_command(out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT,
-        env=env,
-    )  # fmt: skip
-    done = 0
-    deadline = time.monotonic() + 60
-    try:
-        while time.monotonic() < deadline and proc.poll() is None:
-            if work.exists():
-                try:  # read the work file while it is written (we only peek)
-                    done = int(np.count_nonzero(work_progress(work)))
-                except ResultFileError:
-                    pass
-                if done >= 3:
-                    break
-            time.sleep(0.01)
-    finally:
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
-        proc.stderr.close()
+    done = kill_after_chunks(_control_command(out), work, cwd=ROOT, env=env)
     assert done >= 3, "the run finished or wrote no chunk before it could be killed"
     assert not out.exists() and work.exists()
     chunk_done = work_progress(work)
