@@ -10,10 +10,9 @@ from typing import TYPE_CHECKING
 import click
 
 from rpmap.cli.capacity import capacity_options
-from rpmap.cli.common import FINITE_FLOAT, command_line
+from rpmap.cli.common import FINITE_FLOAT, command_line, runner_options
 from rpmap.cli.warmup import compile_notice
 from rpmap.feasibility import ENGINES
-from rpmap.limits import MAX_CHUNK_SIZE, MAX_JOBS
 from rpmap.outputfile import check_outputs, check_size_limit
 
 if TYPE_CHECKING:
@@ -63,13 +62,8 @@ def _kernel_groups(
     help="Replace one workspace axis (angles in deg, NAME with or without _deg); repeatable. "
     "An angle over a full turn (e.g. psi=-180:180:37) wraps; its duplicate end point is dropped.",
 )
-@click.option(
-    "-j",
-    "--jobs",
-    type=click.IntRange(min=1, max=MAX_JOBS),
-    default=2,
-    show_default=True,
-    help="Worker processes (with --backend dask: tasks at once; default the whole cluster).",
+@runner_options(
+    "Worker processes (with --backend dask: tasks at once; default the whole cluster).", "1024"
 )
 @click.option(
     "-o",
@@ -77,12 +71,6 @@ def _kernel_groups(
     type=click.Path(dir_okay=False),
     default=None,
     help="Map file [default: <robot stem>.areas.h5 in the current directory].",
-)
-@click.option(
-    "--chunk-size",
-    type=click.IntRange(min=1, max=MAX_CHUNK_SIZE),
-    default=None,
-    help="Poses per work unit [default: 1024, or the unfinished file's with --resume].",
 )
 @click.option(
     "--singular-threshold",
@@ -106,7 +94,6 @@ def _kernel_groups(
     help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (with --backend dask; without it a "
     "local cluster is started).",
 )
-@click.option("--resume", is_flag=True, help="Continue the unfinished OUTPUT.partial of a run.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar and no preamble.")
 @click.option(
     "--capacity",

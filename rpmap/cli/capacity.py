@@ -9,9 +9,14 @@ from pathlib import Path
 import click
 import numpy as np
 
-from rpmap.cli.common import FINITE_FLOAT, command_line, parse_floats, robot_argument
+from rpmap.cli.common import (
+    FINITE_FLOAT,
+    command_line,
+    parse_floats,
+    robot_argument,
+    runner_options,
+)
 from rpmap.errors import PoseError
-from rpmap.limits import MAX_CHUNK_SIZE, MAX_JOBS
 from rpmap.outputfile import check_outputs, check_size_limit
 
 
@@ -139,21 +144,7 @@ def summary_lines(cf, limit: int = 10) -> list[str]:
     show_default=True,
     help="Reachable poses with sigma_min/sigma_max of J+ below this are not evaluated.",
 )
-@click.option(
-    "--chunk-size",
-    type=click.IntRange(min=1, max=MAX_CHUNK_SIZE),
-    default=None,
-    help="Poses per work unit [default: 1024, or the unfinished file's with --resume].",
-)
-@click.option(
-    "-j",
-    "--jobs",
-    type=click.IntRange(min=1, max=MAX_JOBS),
-    default=2,
-    show_default=True,
-    help="Worker processes; the file is the same for any number.",
-)
-@click.option("--resume", is_flag=True, help="Continue the unfinished OUTPUT.partial of a run.")
+@runner_options("Worker processes; the file is the same for any number.", "1024")
 @click.option(
     "-o",
     "--output",

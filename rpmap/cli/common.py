@@ -8,13 +8,16 @@ import json
 import math
 import shlex
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import click
 import numpy as np
 
 from rpmap.errors import PoseError, RpmapError
 from rpmap.inputfile import MAX_CSV_BYTES, read_text_file
+from rpmap.limits import MAX_CHUNK_SIZE, MAX_JOBS
 from rpmap.robot import Robot, load_robot
 
 #: Most poses one command takes as a list (``--poses FILE.csv``); a grid is the way to more.
@@ -43,6 +46,33 @@ FINITE_FLOAT = FiniteFloat()
 FLOAT_OR_INF = FiniteFloat(allow_inf=True)
 
 robot_argument = click.argument("robot_file", metavar="ROBOT.yaml", type=click.Path(dir_okay=False))
+
+
+def runner_options(jobs_help: str, chunk_size_default: str) -> Callable[[Any], Any]:
+    """``-j/--jobs``, ``--chunk-size`` and ``--resume`` of a command on the chunk runner (areas,
+    capacity, stiffness control): one declaration, the same bounds (:mod:`rpmap.limits`)."""
+
+    def decorate(command: Any) -> Any:
+        command = click.option(
+            "--resume", is_flag=True, help="Continue the unfinished OUTPUT.partial of a run."
+        )(command)
+        command = click.option(
+            "--chunk-size",
+            type=click.IntRange(min=1, max=MAX_CHUNK_SIZE),
+            default=None,
+            help=f"Poses per work unit [default: {chunk_size_default}, or the unfinished file's "
+            "with --resume].",
+        )(command)
+        return click.option(
+            "-j",
+            "--jobs",
+            type=click.IntRange(min=1, max=MAX_JOBS),
+            default=2,
+            show_default=True,
+            help=jobs_help,
+        )(command)
+
+    return decorate
 
 
 def command_line() -> str:

@@ -13,11 +13,12 @@ from rpmap.cli.common import (
     open_robot,
     parse_floats,
     robot_argument,
+    runner_options,
 )
 from rpmap.cli.stiffness_poses import choose_poses, parse_gear_ratio, with_pose_options
 from rpmap.errors import RpmapError
 from rpmap.inputfile import read_yaml_file
-from rpmap.limits import MAX_CHUNK_SIZE, MAX_DIRECTIONS, MAX_JOBS
+from rpmap.limits import MAX_DIRECTIONS
 from rpmap.outputfile import check_outputs
 
 
@@ -161,22 +162,10 @@ def load_config(ctx: click.Context, param: click.Parameter, value: str | None) -
     default=None,
     help="Write an HDF5 result file (format rpmap-stiffness; OUTPUT.partial while it runs).",
 )
-@click.option(
-    "-j",
-    "--jobs",
-    type=click.IntRange(min=1, max=MAX_JOBS),
-    default=2,
-    show_default=True,
-    help="Worker processes solving chunks of the poses; the result is the same for any number.",
+@runner_options(
+    "Worker processes solving chunks of the poses; the result is the same for any number.",
+    "128 for the LP tasks, 4096 for the others",
 )
-@click.option(
-    "--chunk-size",
-    type=click.IntRange(min=1, max=MAX_CHUNK_SIZE),
-    default=None,
-    help="Poses per work unit [default: 128 for the LP tasks, 4096 for the others; with "
-    "--resume the unfinished file's].",
-)
-@click.option("--resume", is_flag=True, help="Continue the unfinished OUTPUT.partial of a run.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 def control(
