@@ -47,7 +47,9 @@ KERNEL_GROUPS: dict[str, tuple[str, tuple[str, ...]]] = {
     ),
     "bit tables n < 6": ("rpmap.areas_kernels", ("bit_counts_bytes", "mirror_differences_bytes")),
     "bit tables n >= 6": ("rpmap.areas_kernels", ("bit_counts_words", "mirror_differences_words")),
-    "control distributor": ("rpmap.control._kernels", ("distribute_kernel",)),
+    "control distributor": (
+        "rpmap.control._kernels", ("distribute_kernel", "distribute_poses_kernel")
+    ),
 }
 
 #: Cold compile time of each group, s: the CPU time of its kernels' first compile in
@@ -61,7 +63,7 @@ COMPILE_SECONDS: dict[str, float] = {
     "labelling in slabs": 1.5,
     "bit tables n < 6": 0.5,
     "bit tables n >= 6": 1.0,
-    "control distributor": 9.0,
+    "control distributor": 15.0,
 }
 
 #: Once per process, before the first kernel compiles: numba's CPU target and the compiled
@@ -180,7 +182,9 @@ def _warm_distributor() -> None:
     from rpmap.robot import load_robot_text
 
     robot = load_robot_text(WARMUP_ROBOT, "<warmup robot>")
-    ForceDistributor(robot, "+-+-").distribute(np.zeros(2), pose=np.array([0.25, 0.25]))
+    distributor = ForceDistributor(robot, "+-+-")
+    distributor.distribute(np.zeros(2), pose=np.array([0.25, 0.25]))  # the kinematics inside
+    distributor.distribute(np.zeros(2), jacobian=distributor.jacobian_at(np.array([0.25, 0.25])))
 
 
 #: How each group is compiled: its kernels called through the functions that call them in a run

@@ -310,6 +310,28 @@ def test_unreachable_pose_gives_nan():
     assert not d.ok and d.violation == np.inf and np.all(np.isnan(d.T))
 
 
+def test_later_calls_at_one_pose_answer_as_the_first():
+    """After its first call at a pose a distributor takes a shorter way for one pose and one load
+    (rpmap.control.distributor): its answers, unreachable poses and strided inputs included, are
+    those of a fresh distributor's first call, with the same types."""
+    robot = load_robot(ROOT / "robots" / "planar_4rr.yaml")
+    fd = ForceDistributor(robot, "+-+-")
+    fd.distribute([0.0, 0.0], pose=[0.25, 0.25])
+    rows = np.array([[0.25, 0.2, 9.0], [0.3, 0.25, 9.0], [5.0, 5.0, 9.0], [0.2, 0.3, 9.0]])
+    loads = np.array([[1.0, -2.0, 7.0], [0.5, 0.5, 7.0], [1.0, 0.0, 7.0], [-3.0, 1.0, 7.0]])
+    for X, F in zip(rows[:, :2], loads[::1, ::2]):  # strided F (every other column)
+        fresh = ForceDistributor(robot, "+-+-").distribute(F, pose=X.copy())
+        later = fd.distribute(F, pose=X)
+        fd.reset()
+        assert type(later.ok) is bool and type(later.violation) is float
+        assert later.T.shape == (4,) and later.ok == fresh.ok
+        np.testing.assert_array_equal(later.T, fresh.T)  # NaN at the unreachable pose
+        assert later.violation == fresh.violation
+    assert np.isnan(fd.distribute(loads[2, :2], pose=rows[2, :2]).T).all()
+    batch = fd.distribute([1.0, 0.0], pose=rows[:, :2])  # a batch after the short way
+    assert batch.T.shape == (4, 4) and batch.ok.tolist() == [True, True, False, True]
+
+
 @pytest.mark.parametrize(
     "name", ["planar_3rr", "planar_4rr", "crosshead", "sliding_star", "sliding_delta", "octapod"]
 )

@@ -1,7 +1,7 @@
 """numba kernel of :class:`rpmap.control.distributor.ForceDistributor` (imported on first use:
 compiling or loading the cache costs ~0.1-1 s, which nothing should pay at import).
 
-One function, :func:`distribute_kernel`, loops over the points of a call; per point it
+:func:`distribute_kernel` loops over the points of a call (J⁺ given); per point it
 
 1. factors J⁺ = QR (Householder, n x m) and takes the minimum-norm particular solution
    ``T_p = Q₁ R⁻ᵀ F_X`` and the orthonormal basis ``N = Q₂`` (n x r) of null(J⁺ᵀ), so that every
@@ -13,6 +13,11 @@ One function, :func:`distribute_kernel`, loops over the points of a call; per po
 3. when the QP is infeasible, solves the LP ``min t`` s.t. ``c_kᵀ z + t ≥ d_k``, ``t ≥ 0`` (the
    least max bound violation, a dense simplex with Bland's rule) and then the QP again with every
    bound relaxed by that t: the least-norm forces among the least violating ones.
+
+:func:`distribute_poses_kernel` is the same with the poses given: it runs the compiled kinematics
+(:func:`rpmap.kinematics._kernels.kinematics_kernel`) into a J⁺ buffer and then
+:func:`distribute_kernel`, in one compiled call, so that a control period pays the cost of
+entering compiled code once (a call from Python costs more than the octapod's kinematics).
 
 The small helpers are inlined (``inline="always"``): numba counts the references of every array
 handed to a real function call, which costs more than the arithmetic of a small problem. The two
@@ -28,6 +33,9 @@ import math
 import numpy as np
 
 from rpmap._numba import njit
+from rpmap.kinematics import CONDITIONING_SVD_BELOW
+from rpmap.kinematics._kernels import kinematics_kernel
+from rpmap.robot.legs import LEG_SINGULARITY_TOLERANCE
 
 #: Rank test of J⁺: a pose counts as singular when min |R_jj| ≤ RANK_RTOL · max |R_jj|.
 RANK_RTOL = 1e-10
@@ -554,3 +562,23 @@ def distribute_kernel(J, F, params, mode, iwork, work, out):
             out[pt, i] = T[i]
         out[pt, n] = 1.0 if ok else 0.0
         out[pt, n + 1] = 0.0 if ok else (viol if math.isfinite(viol) else math.inf)
+
+
+SINGULAR_LEG_TOL2 = 2.0 * LEG_SINGULARITY_TOLERANCE  # as rpmap.kinematics.compiled passes it
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def distribute_poses_kernel(
+    poses, platform, dim, kinds, base, anchor, legs, scale, F, params, mode, iwork, work, J, out
+):
+    """:func:`distribute_kernel` at poses (P, m) instead of J⁺: the robot's arrays are those of
+    :class:`rpmap.kinematics.compiled.CompiledRobot` (platform … scale), J (P, n, m) receives J⁺
+    (NaN rows where a leg does not close, which give NaN forces)."""
+    P = poses.shape[0]
+    reachable = np.empty(P, dtype=np.bool_)
+    conditioning = np.empty(P)  # computed by the kinematics, not needed here
+    kinematics_kernel(
+        poses, platform, dim, kinds, base, anchor, legs, scale, SINGULAR_LEG_TOL2,
+        CONDITIONING_SVD_BELOW, reachable, J, conditioning,
+    )
+    distribute_kernel(J, F, params, mode, iwork, work, out)

@@ -45,7 +45,7 @@ in m and rad. The violation is a max over drives in drive units.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,16 +92,17 @@ class Distribution:
     violation: float | FloatArray
 
 
-_KERNEL: list = []
+_KERNELS: dict = {}
 
 
-def _kernel():
-    """The compiled kernel (imported on first use: numba compiles or loads its cache)."""
-    if not _KERNEL:
-        from rpmap.control._kernels import distribute_kernel
+def _kernel(name: str = "distribute_kernel"):
+    """A compiled kernel of :mod:`rpmap.control._kernels` (imported on first use: numba compiles or
+    loads its cache)."""
+    if name not in _KERNELS:
+        from rpmap.control import _kernels
 
-        _KERNEL.append(distribute_kernel)
-    return _KERNEL[0]
+        _KERNELS[name] = getattr(_kernels, name)
+    return _KERNELS[name]
 
 
 def _work(n: int, m: int) -> tuple[np.ndarray, np.ndarray]:
@@ -154,6 +155,10 @@ class ForceDistributor:
     The distributor keeps the working set of its last solved point to warm-start the next call
     (:meth:`reset` forgets it); the answer does not depend on it (up to rounding), only the
     time does. One distributor is not meant for several threads at once.
+
+    A call at a pose is one compiled call (kinematics, then the distribution); from the second
+    call on, one pose with one load takes the shortest way in (benchmarks/RESULTS.md, "Online
+    control": ≈ 9 µs a call on the octapod).
     """
 
     def __init__(
@@ -181,6 +186,12 @@ class ForceDistributor:
         self._params = np.stack([np.ones(n) if self._sign is None else self._sign, lo, hi])
         self._work: tuple[np.ndarray, np.ndarray] | None = None  # (float, int) kernel work
         self._compiled: CompiledRobot | None = None  # the robot's arrays for the kinematics
+        self._J = np.empty((0, n, robot.m))  # J⁺ of the last call at poses (kernel output)
+        self._n = n
+        self._shape_m = (robot.m,)
+        # after the first call at a pose: the kernel call of one pose with everything but the
+        # pose, the load and the output bound (a control period's Python cost is most of its time)
+        self._one_pose: Callable[[FloatArray, FloatArray, FloatArray], None] | None = None
 
     @property
     def sign(self) -> npt.NDArray[np.int8] | None:
@@ -214,11 +225,14 @@ class ForceDistributor:
             )
         return np.ascontiguousarray(X.reshape(-1, m))
 
-    def _kinematics(self, X: FloatArray) -> FloatArray:
-        """J⁺ (P, n, m) at poses X (P, m): :func:`rpmap.kinematics.compiled.compiled_kinematics`."""
+    def _compiled_robot(self) -> CompiledRobot:
         if self._compiled is None:
             self._compiled = CompiledRobot.of(self.robot)
-        return compiled_kinematics(self._compiled, X)[1]
+        return self._compiled
+
+    def _kinematics(self, X: FloatArray) -> FloatArray:
+        """J⁺ (P, n, m) at poses X (P, m): :func:`rpmap.kinematics.compiled.compiled_kinematics`."""
+        return compiled_kinematics(self._compiled_robot(), X)[1]
 
     def distribute(
         self,
@@ -251,6 +265,15 @@ class ForceDistributor:
         PoseError
             Shapes that do not fit the robot (never for an infeasible or singular request).
         """
+        if self._one_pose is not None and pose is not None and jacobian is None:
+            # the control loop's call, one pose and one load: the shortest way in
+            X = np.asarray(pose, dtype=np.float64)
+            F = np.asarray(F_X, dtype=np.float64)
+            if X.shape == F.shape == self._shape_m:
+                n = self._n
+                out = np.empty((1, n + 2))
+                self._one_pose(np.ascontiguousarray(X), np.ascontiguousarray(F), out)
+                return _result(out, n, False)
         n, m = self.robot.n, self.robot.m
         if (pose is None) == (jacobian is None):
             raise PoseError("give exactly one of pose= and jacobian=")
@@ -259,7 +282,11 @@ class ForceDistributor:
             raise PoseError(f"F_X must be ({m},) or (P, {m}), got shape {F.shape}")
         if pose is not None:
             batched = F.ndim == 2 or np.ndim(pose) == 2
-            J = self._kinematics(self._as_poses(pose))
+            X = self._as_poses(pose)
+            robot = self._compiled_robot()
+            if robot.numpy_robot is None:  # kinematics and distribution in one compiled call
+                return self._at_poses(robot, X, F, batched)
+            J = compiled_kinematics(robot, X)[1]
         else:
             J = np.asarray(jacobian, dtype=np.float64)
             if J.ndim not in (2, 3) or J.shape[-2:] != (n, m):
@@ -281,11 +308,50 @@ class ForceDistributor:
             self._work = _work(n, m)
         out = np.empty((P, n + 2))
         _kernel()(J, F2, self._params, self._mode, self._work[1], self._work[0], out)
-        if batched:
-            return Distribution(
-                T=out[:, :n].copy(), ok=out[:, n] == 1.0, violation=out[:, n + 1].copy()
-            )
-        return Distribution(T=out[0, :n], ok=bool(out[0, n] == 1.0), violation=float(out[0, n + 1]))
+        return _result(out, n, batched)
+
+    def _at_poses(
+        self, robot: CompiledRobot, X: FloatArray, F: FloatArray, batched: bool
+    ) -> Distribution:
+        """:func:`rpmap.control._kernels.distribute_poses_kernel` at poses X (P, m)."""
+        n, m = self.robot.n, self.robot.m
+        F2 = F.reshape(-1, m)
+        P = max(X.shape[0], F2.shape[0])
+        if X.shape[0] != F2.shape[0]:
+            if X.shape[0] not in (1, P) or F2.shape[0] not in (1, P):
+                raise PoseError(
+                    f"F_X and the poses/Jacobians disagree in length: {F2.shape[0]} and "
+                    f"{X.shape[0]}"
+                )
+            X = np.ascontiguousarray(np.broadcast_to(X, (P, m)))
+            F2 = np.broadcast_to(F2, (P, m))
+        if self._work is None:
+            self._work = _work(n, m)
+        if self._J.shape[0] != P:
+            self._J = np.empty((P, n, m))
+        out = np.empty((P, n + 2))
+        kernel = _kernel("distribute_poses_kernel")
+        head = (robot.platform, robot.dim, robot.leg_kind, robot.base, robot.anchor, robot.params,
+                robot.scale)
+        tail = (self._params, self._mode, self._work[1], self._work[0])
+        kernel(X, *head, np.ascontiguousarray(F2), *tail, self._J, out)
+        if self._one_pose is None:
+            J1 = np.empty((1, n, m))
+
+            def one_pose(X1: FloatArray, F1: FloatArray, out1: FloatArray) -> None:
+                kernel(X1.reshape(1, -1), *head, F1.reshape(1, -1), *tail, J1, out1)
+
+            self._one_pose = one_pose
+        return _result(out, n, batched)
+
+
+def _result(out: FloatArray, n: int, batched: bool) -> Distribution:
+    """The kernel's rows (T, ok, violation) as a :class:`Distribution`."""
+    if batched:
+        return Distribution(
+            T=out[:, :n].copy(), ok=out[:, n] == 1.0, violation=out[:, n + 1].copy()
+        )
+    return Distribution(T=out[0, :n], ok=bool(out[0, n] == 1.0), violation=float(out[0, n + 1]))
 
 
 def min_norm_forces(jacobian: npt.ArrayLike, F_X: npt.ArrayLike) -> FloatArray:
