@@ -385,14 +385,21 @@ def capacity_margin(
     lhs = np.concatenate([A * mid, -cF[..., None]], axis=2).reshape(P * Q, n + 1)
     rhs = np.concatenate([s.T, np.ones((1, S))], axis=0)  # (n + 1, S)
     pose_block = max(1, BLOCK_ENTRIES // max(1, Q * S))
+    # one block's products, reused: a new 2 MiB array per block is a fresh mmap for glibc, and
+    # its page faults cost 10 % of a capacity map's time (benchmarks/RESULTS.md)
+    buffer = np.empty((min(P, pose_block) * Q, S))
     for p0 in range(0, P, pose_block):
         p1 = min(P, p0 + pose_block)
         # one 2-D matrix product (BLAS) per block: (p·Q, n+1) @ (n+1, S)
-        value = (lhs[p0 * Q : p1 * Q] @ rhs).reshape(p1 - p0, Q, S)
+        flat_value = buffer[: (p1 - p0) * Q]
+        np.matmul(lhs[p0 * Q : p1 * Q], rhs, out=flat_value)
+        value = flat_value.reshape(p1 - p0, Q, S)
         # min over ±c of h_W(±c) - (±c)·F - h_B(c) = H - |c·centre - c·F|
         np.abs(value, out=value)
         np.subtract(value, H[p0:p1, :, None], out=value)
-        margin[p0:p1] = -value.max(axis=1)
+        block = margin[p0:p1]
+        np.max(value, axis=1, out=block)
+        np.negative(block, out=block)
     flat |= ~valid.any(axis=1)
     margin[flat] = -np.inf
     return margin

@@ -49,7 +49,6 @@ capacity/best_* (pose). The work file has the same dimensions (work/* along pose
 
 from __future__ import annotations
 
-import functools
 import io
 import json
 import math
@@ -64,6 +63,7 @@ from typing import TYPE_CHECKING, Any
 import h5py
 import numpy as np
 
+from rpmap._malloc import release_freed_memory
 from rpmap._version import __version__
 from rpmap.areas import AreaStitcher, label_packed, label_shuffled, rank_signs
 from rpmap.errors import ResultFileError
@@ -652,30 +652,6 @@ STITCH_BYTES = 2**26
 BITS_COMPRESSION_LEVEL = 1
 BITS_CHUNK_ROWS = 65536
 BITS_CHUNK_BYTES = 2**21
-
-
-def release_freed_memory() -> None:
-    """Hand the memory freed so far back to the system (glibc's ``malloc_trim``; nothing
-    elsewhere). Called after each finalize slab: glibc keeps freed blocks below its adaptive
-    mmap threshold (up to 32 MiB, a slab's arrays) on its heap, and over the slabs of a large
-    grid they added up to ≈ 40 MB of peak memory (360 MB at 4·10⁶ octapod poses, 320 with it);
-    one call costs well under a millisecond."""
-    trim = _malloc_trim()
-    if trim is not None:
-        trim(0)
-
-
-@functools.cache
-def _malloc_trim() -> Any:
-    """glibc's ``malloc_trim``, or None (another platform or C library)."""
-    if not sys.platform.startswith("linux"):
-        return None
-    try:
-        import ctypes
-
-        return ctypes.CDLL("libc.so.6").malloc_trim
-    except (OSError, AttributeError):
-        return None
 
 
 def slab_rows(shape: Sequence[int], n_bytes: int) -> int:

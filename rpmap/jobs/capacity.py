@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from rpmap._malloc import keep_freed_memory
 from rpmap.capacity import (
     LoadSet,
     capacity_attrs,
@@ -73,6 +74,7 @@ class CapacityChunks:
     singular_threshold: float
 
     def __call__(self, chunk_indices: Sequence[int]) -> list[CapacityChunk]:
+        keep_freed_memory()  # the chunks' temporaries, reused without page faults (rpmap._malloc)
         out = []
         for k in chunk_indices:
             poses = poses_of_chunk(self.axes, self.chunk_size, int(k))
