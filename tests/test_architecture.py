@@ -21,7 +21,8 @@ PACKAGE = ROOT / "rpmap"
 #: tried first). A module may import its own layer and the layers below it.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("rpmap.errors", "rpmap._typing", "rpmap._version", "rpmap.signs", "rpmap.grid",
-     "rpmap.inputfile", "rpmap.outputfile", "rpmap.limits", "rpmap._numba"),  # base modules
+     "rpmap.inputfile", "rpmap.outputfile", "rpmap.limits", "rpmap._numba",
+     "rpmap._malloc"),  # base modules
     ("rpmap.robot",),
     ("rpmap.kinematics",),
     ("rpmap.feasibility",),

@@ -330,6 +330,14 @@ def test_later_calls_at_one_pose_answer_as_the_first():
     assert np.isnan(fd.distribute(loads[2, :2], pose=rows[2, :2]).T).all()
     batch = fd.distribute([1.0, 0.0], pose=rows[:, :2])  # a batch after the short way
     assert batch.T.shape == (4, 4) and batch.ok.tolist() == [True, True, False, True]
+    J = fd.jacobian_at(rows[:, :2])  # and the same with J⁺ given (NaN rows: unreachable)
+    for Jp, F in zip(np.asfortranarray(J), loads[:, ::2]):
+        fresh = ForceDistributor(robot, "+-+-").distribute(F, jacobian=Jp.copy())
+        later = fd.distribute(F, jacobian=Jp)
+        fd.reset()
+        assert type(later.ok) is bool and type(later.violation) is float
+        assert later.ok == fresh.ok and later.violation == fresh.violation
+        np.testing.assert_array_equal(later.T, fresh.T)
 
 
 @pytest.mark.parametrize(

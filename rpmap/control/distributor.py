@@ -157,8 +157,8 @@ class ForceDistributor:
     time does. One distributor is not meant for several threads at once.
 
     A call at a pose is one compiled call (kinematics, then the distribution); from the second
-    call on, one pose with one load takes the shortest way in (benchmarks/RESULTS.md, "Online
-    control": ≈ 9 µs a call on the octapod).
+    call on, one pose (or one J⁺) with one load takes the shortest way in (benchmarks/RESULTS.md,
+    "Online control": ≈ 9 µs a call on the octapod with the pose).
     """
 
     def __init__(
@@ -265,14 +265,25 @@ class ForceDistributor:
         PoseError
             Shapes that do not fit the robot (never for an infeasible or singular request).
         """
+        # the control loop's call, one point and one load: the shortest way in
         if self._one_pose is not None and pose is not None and jacobian is None:
-            # the control loop's call, one pose and one load: the shortest way in
             X = np.asarray(pose, dtype=np.float64)
             F = np.asarray(F_X, dtype=np.float64)
             if X.shape == F.shape == self._shape_m:
                 n = self._n
                 out = np.empty((1, n + 2))
                 self._one_pose(np.ascontiguousarray(X), np.ascontiguousarray(F), out)
+                return _result(out, n, False)
+        elif self._work is not None and jacobian is not None and pose is None:
+            J = np.asarray(jacobian, dtype=np.float64)
+            F = np.asarray(F_X, dtype=np.float64)
+            if F.shape == self._shape_m and J.shape == (self._n, *self._shape_m):
+                n = self._n
+                out = np.empty((1, n + 2))
+                _kernel()(
+                    np.ascontiguousarray(J)[None], np.ascontiguousarray(F)[None], self._params,
+                    self._mode, self._work[1], self._work[0], out,
+                )
                 return _result(out, n, False)
         n, m = self.robot.n, self.robot.m
         if (pose is None) == (jacobian is None):
