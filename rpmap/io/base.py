@@ -883,10 +883,39 @@ def write_deflated(
         ds[start:a] = values[: a - start]
     if b < stop:
         ds[b:stop] = values[b - start :]
+    _deflate_chunks(ds, range(first, last), lambda r0, r1: values[r0 - start : r1 - start],
+                    run_all, level, skip_zero)  # fmt: skip
+
+
+def write_deflated_rows(
+    ds: h5py.Dataset,
+    read_rows: Callable[[int, int], np.ndarray],
+    run_all: Callable[[Callable[[Any], Any], Iterable[Any]], Iterator[Any]],
+    level: int,
+) -> None:
+    """Write the whole gzip-chunked dataset ``ds`` (P, ...) as :func:`write_deflated` does, each
+    HDF5 chunk's rows read by ``read_rows(a, b)`` in the thread that compresses it: reading (a
+    work file: ``pread`` and CRC32, which release the GIL) overlaps the compression, and only a
+    few chunks are in memory at once."""
+    _deflate_chunks(ds, range(-(-ds.shape[0] // ds.chunks[0])), read_rows, run_all, level, False)
+
+
+def _deflate_chunks(
+    ds: h5py.Dataset,
+    chunks: range,
+    read_rows: Callable[[int, int], np.ndarray],
+    run_all: Callable[[Callable[[Any], Any], Iterable[Any]], Iterator[Any]],
+    level: int,
+    skip_zero: bool,
+) -> None:
+    """Compress the whole HDF5 chunks ``chunks`` of ``ds`` (their rows from ``read_rows``) by
+    ``run_all`` and write them as stored; the grid's last chunk padded with the fill value."""
+    P = ds.shape[0]
+    c = ds.chunks[0]
     fill = np.asarray(ds.fillvalue, dtype=ds.dtype)
 
     def deflate(j: int) -> bytes | None:
-        rows = values[j * c - start : min((j + 1) * c, P) - start]
+        rows = read_rows(j * c, min((j + 1) * c, P))
         if skip_zero and not rows.any():
             return None
         rows = np.ascontiguousarray(rows, dtype=ds.dtype)
@@ -895,6 +924,6 @@ def write_deflated(
             rows = np.concatenate([rows, pad])
         return zlib.compress(rows.data, level)
 
-    for j, blob in zip(range(first, last), run_all(deflate, range(first, last)), strict=True):
+    for j, blob in zip(chunks, run_all(deflate, chunks), strict=True):
         if blob is not None:
             ds.id.write_direct_chunk((j * c,) + (0,) * (ds.ndim - 1), blob)

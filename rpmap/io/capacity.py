@@ -76,6 +76,7 @@ from rpmap.io.base import (
     utc_now,
     variable_attrs,
     write_deflated,
+    write_deflated_rows,
     write_grid,
 )
 from rpmap.io.workfile import (
@@ -178,8 +179,8 @@ def write_capacity_rows(
 WORK_DATASETS = ("reachable", "singular", "conditioning")
 #: The /capacity rows of a chunk record.
 CAPACITY_ROWS = ("margin", "best_sign", "best_margin")
-#: Bytes of margins copied from the work file at once when the file is finished.
-COPY_BYTES = 2**25
+#: Poses of best_sign and best_margin copied from the work file at once when the file is finished.
+COPY_ROWS = 2**22
 
 
 def work_fields(n_signs: int) -> tuple[Field, ...]:
@@ -334,11 +335,16 @@ class CapacityWriter:
             attach_dimensions(d, ("sign",))
             S = len(lay.sign_strings)
             create_capacity_group(f, lay.n_poses, S, lay.margin_attrs)
-            step = max(1, COPY_BYTES // (4 * max(1, S)))
-            for a in range(0, lay.n_poses, step):
-                b = min(lay.n_poses, a + step)
-                rows = {k: work.read(k, a, b) for k in CAPACITY_ROWS}
-                write_capacity_rows(f, a, rows, run_all)
+            margin = f["capacity/margin"]
+            if margin.chunks is not None:  # each HDF5 chunk read and compressed in a thread
+                write_deflated_rows(
+                    margin, lambda a, b: work.read("margin", a, b), run_all,
+                    MARGIN_COMPRESSION_LEVEL,
+                )  # fmt: skip
+            for a in range(0, lay.n_poses, COPY_ROWS):
+                b = min(lay.n_poses, a + COPY_ROWS)
+                for name in ("best_sign", "best_margin"):
+                    f[f"capacity/{name}"][a:b] = work.read(name, a, b)
             grid_dims = tuple(a.name for a in lay.axes)
             for name in WORK_DATASETS:
                 values = work.read(name, 0, lay.n_poses).reshape(lay.shape)
