@@ -132,3 +132,38 @@ def test_deflated_rows_read_back_as_h5py_writes_them(tmp_path, n_threads, start,
         assert np.array_equal(g["m"][()], margin, equal_nan=True)
         assert np.array_equal(f["b"][()], g["b"][()])
         assert np.array_equal(g["b"][()], bits)
+
+
+@pytest.mark.parametrize("n_threads", [1, 2])
+@pytest.mark.parametrize("rows", [2500, 2048, 300])
+def test_deflated_rows_read_in_threads_are_h5pys(tmp_path, n_threads, rows):
+    """rpmap.io.base.write_deflated_rows (each chunk's rows read and compressed in a thread)
+    against h5py's gzip filter, the grid's last padded chunk included; every row is read once."""
+    import threading
+
+    import h5py
+
+    from rpmap.io.base import ordered_map, write_deflated_rows
+
+    rng = np.random.default_rng(rows)
+    margin = rng.normal(size=(rows, 64)).astype(np.float32)
+    margin[rng.random(margin.shape) < 0.1] = np.nan
+    read, lock = [], threading.Lock()
+
+    def read_rows(a: int, b: int) -> np.ndarray:
+        with lock:
+            read.append((a, b))
+        return margin[a:b].astype("<f4")
+
+    with h5py.File(tmp_path / "a.h5", "w") as f, ordered_map(n_threads) as run_all:
+        for name in ("h5py", "threads"):
+            ds = f.create_dataset(name, shape=margin.shape, dtype=np.float32, chunks=(256, 64),
+                                  fillvalue=np.nan, compression="gzip", compression_opts=4)  # fmt: skip
+            if name == "h5py":
+                ds[:] = margin
+            else:
+                write_deflated_rows(ds, read_rows, run_all, 4)
+    with h5py.File(tmp_path / "a.h5", "r") as f:
+        assert np.array_equal(f["h5py"][()], f["threads"][()], equal_nan=True)
+        assert np.array_equal(f["threads"][()], margin, equal_nan=True)
+    assert sorted(read) == [(a, min(a + 256, rows)) for a in range(0, rows, 256)]
