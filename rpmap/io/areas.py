@@ -90,7 +90,6 @@ from rpmap.io.base import (
     ordered_map,
     partial_path,
     plain_attrs,
-    publish,
     read_grid,
     require_xarray,
     string_dtype,
@@ -102,7 +101,7 @@ from rpmap.io.base import (
 )
 from rpmap.io.capacity import LONG_NAMES as CAPACITY_LONG_NAMES
 from rpmap.io.capacity import create_capacity_group, write_capacity_rows
-from rpmap.io.workfile import Field, WorkFile, estimate_bytes
+from rpmap.io.workfile import ChunkWriter, Field, WorkFile, estimate_bytes
 from rpmap.outputfile import atomic_output
 from rpmap.signs import INDEX_RULE, sign_matrix, sign_string
 
@@ -300,20 +299,18 @@ def _work_fields(n: int, capacity: bool) -> tuple[Field, ...]:
     return tuple(fields)
 
 
-class MapWriter:
+class MapWriter(ChunkWriter):
     """An open work file ``OUT.partial`` (:class:`rpmap.io.workfile.WorkFile`); use
     :func:`create_map` or :func:`resume_map`."""
 
     def __init__(self, out_path: Path, header: MapHeader, work: WorkFile, started: str) -> None:
-        self.out_path = Path(out_path)
+        super().__init__(out_path, work, started)
         self.header = header
-        self.started = started
-        self._work = work
 
     @property
-    def pending_chunks(self) -> list[int]:
-        """Indices of chunks not written yet, ascending."""
-        return self._work.pending_chunks
+    def out_path(self) -> Path:
+        """The final file OUT (:attr:`path`)."""
+        return self.path
 
     def write_chunk(self, chunk: ChunkResult) -> None:
         """Write one chunk's results (one record appended to the work file)."""
@@ -356,20 +353,7 @@ class MapWriter:
                     raise ResultFileError(f"chunk {chunk.index}: no capacity margins")
                 arrays.update({k: chunk.capacity[k] for k in CAPACITY_ROWS})
             records.append((chunk.index, arrays))
-        try:
-            self._work.append(records)
-        except ValueError as e:
-            raise ResultFileError(f"{self._work.path}: {e}") from e
-
-    def close(self) -> None:
-        """Close the work file (it stays incomplete; --resume can continue it)."""
-        self._work.close()
-
-    def __enter__(self) -> MapWriter:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
+        self._append(records)
 
     def finalize(self, n_threads: int = 1) -> Path:
         """Label areas, write the summary and the final file ``OUT``; remove the work file.
@@ -396,10 +380,7 @@ class MapWriter:
         from rpmap.areas_kernels import count_sizes, map_labels
 
         release_freed_memory()  # what the map's tasks freed, before the slabs need memory
-        if self.pending_chunks:
-            raise ResultFileError(
-                f"{self.out_path}: {len(self.pending_chunks)} chunks are not computed yet"
-            )
+        self._check_complete()
         h = self.header
         src = self._work
         shape = h.shape
@@ -635,10 +616,7 @@ class MapWriter:
             label_datasets(out, _POSE_COUNTS, LONG_NAMES)
             out.attrs["finished"] = utc_now()
             out.attrs["complete"] = True
-        self.close()
-        publish(tmp, self.out_path)
-        partial_path(self.out_path).unlink(missing_ok=True)
-        return self.out_path
+        return self._publish(tmp)
 
 
 # Finalize streams the work file in slabs of whole hyperplanes along the first grid axis, of at

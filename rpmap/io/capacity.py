@@ -66,7 +66,6 @@ from rpmap.io.base import (
     ordered_map,
     partial_path,
     plain_attrs,
-    publish,
     read_grid,
     require_xarray,
     set_attrs,
@@ -80,6 +79,7 @@ from rpmap.io.base import (
     write_grid,
 )
 from rpmap.io.workfile import (
+    ChunkWriter,
     Field,
     WorkFile,
     estimate_bytes,
@@ -255,26 +255,18 @@ class _Layout:
         return int(self.root_attrs["chunk_size"])
 
 
-class CapacityWriter:
+class CapacityWriter(ChunkWriter):
     """The work file ``OUT.partial`` of a capacity run (:class:`rpmap.io.workfile.WorkFile`: a
     header, then one checksummed record per chunk); ``finalize`` writes the capacity file from it
     (as ``OUT.tmp``, renamed to OUT) and removes it. Use :func:`create_capacity_work` or
     :func:`resume_capacity_work`."""
 
     def __init__(self, path: Path, work: WorkFile, layout: _Layout, started: str) -> None:
-        self.path = Path(path)
-        self.partial = partial_path(self.path)
-        self._work = work
+        super().__init__(path, work, started)
         self._layout = layout
-        self.started = started
         self.shape = layout.shape
         self.n_poses = layout.n_poses
         self.chunk_size = layout.chunk_size
-
-    @property
-    def pending_chunks(self) -> list[int]:
-        """Indices of the chunks not written yet, ascending."""
-        return self._work.pending_chunks
 
     def write_chunks(self, chunks: Sequence[CapacityChunk]) -> None:
         """Append the chunks' masks and capacity rows to the work file, one record each.
@@ -293,10 +285,7 @@ class CapacityWriter:
                 **{k: chunk.capacity[k] for k in CAPACITY_ROWS},
             }
             records.append((chunk.index, arrays))
-        try:
-            self._work.append(records)
-        except ValueError as e:
-            raise ResultFileError(f"{self.partial}: {e}") from e
+        self._append(records)
 
     def finalize(self, n_threads: int = 1) -> Path:
         """Write the capacity file as ``OUT.tmp`` from the work file, rename it to OUT, then
@@ -311,10 +300,7 @@ class CapacityWriter:
         OutputFileError
             The file cannot be written.
         """
-        if self.pending_chunks:
-            raise ResultFileError(
-                f"{self.path}: {len(self.pending_chunks)} chunks are not computed yet"
-            )
+        self._check_complete()
         lay = self._layout
         work = self._work
         tmp = tmp_path(self.path)
@@ -352,14 +338,7 @@ class CapacityWriter:
                 d = create_dataset(f, f"poses/{name}", data=values.astype(dtype))
                 attach_dimensions(d, grid_dims)
             finish_result(f, long_names=LONG_NAMES)
-        work.close()
-        publish(tmp, self.path)
-        work.remove()
-        return self.path
-
-    def close(self) -> None:
-        """Close without finishing (the .partial file stays; --resume continues it)."""
-        self._work.close()
+        return self._publish(tmp)
 
 
 def create_capacity_work(

@@ -70,7 +70,6 @@ from rpmap.io.base import (
     open_result,
     partial_path,
     plain_attrs,
-    publish,
     require_xarray,
     set_attrs,
     start_result,
@@ -82,7 +81,7 @@ from rpmap.io.base import (
     write_grid,
     write_result,
 )
-from rpmap.io.workfile import Field, WorkFile, header_image, read_header_image
+from rpmap.io.workfile import ChunkWriter, Field, WorkFile, header_image, read_header_image
 from rpmap.stiffness.study import ControlStudy, StudySummary
 from rpmap.stiffness.tasks import StiffnessTaskResult
 
@@ -426,23 +425,15 @@ def write_stiffness_study(
         raise ResultFileError(f"{path}: cannot be written: {e}") from e
 
 
-class StiffnessWriter:
+class StiffnessWriter(ChunkWriter):
     """The work file ``OUT.partial`` of a stiffness study (:class:`rpmap.io.workfile.WorkFile`:
     a header, then one checksummed record per chunk of poses); :meth:`finalize` writes the
     stiffness file from it (as ``OUT.tmp``, renamed to OUT) and removes it. Use
     :func:`create_stiffness_work` or :func:`resume_stiffness_work`."""
 
     def __init__(self, path: Path, work: WorkFile, layout: StiffnessLayout, started: str) -> None:
-        self.path = Path(path)
-        self.partial = partial_path(self.path)
-        self._work = work
+        super().__init__(path, work, started)
         self._layout = layout
-        self.started = started
-
-    @property
-    def pending_chunks(self) -> list[int]:
-        """Indices of the chunks not written yet, ascending."""
-        return self._work.pending_chunks
 
     def write_chunks(self, chunks: Sequence[tuple[int, ControlStudy]]) -> None:
         """Append the per-pose results of every ``(chunk index, study of its poses)``, one
@@ -453,10 +444,7 @@ class StiffnessWriter:
         OutputFileError
             The work file cannot be written (the chunks of this call are not kept).
         """
-        try:
-            self._work.append([(k, study_rows(part)) for k, part in chunks])
-        except ValueError as e:
-            raise ResultFileError(f"{self.partial}: {e}") from e
+        self._append([(k, study_rows(part)) for k, part in chunks])
 
     def finalize(
         self, command: str = "", summary_text: Callable[[StudySummary], str] | None = None
@@ -473,10 +461,7 @@ class StiffnessWriter:
         OutputFileError
             The file cannot be written.
         """
-        if self.pending_chunks:
-            raise ResultFileError(
-                f"{self.path}: {len(self.pending_chunks)} chunks are not computed yet"
-            )
+        self._check_complete()
         tmp = tmp_path(self.path)
         with new_file(tmp) as f:
             start_result(f, "stiffness")
@@ -484,14 +469,8 @@ class StiffnessWriter:
             summary = _write_study(f, self._layout, command, self._work.read)
             f.attrs["summary"] = "" if summary_text is None else summary_text(summary)
             finish_result(f, long_names=LONG_NAMES)
-        self._work.close()
-        publish(tmp, self.path)
-        self._work.remove()
+        self._publish(tmp)
         return summary
-
-    def close(self) -> None:
-        """Close without finishing (the .partial file stays; --resume continues it)."""
-        self._work.close()
 
 
 def create_stiffness_work(path: str | os.PathLike, layout: StiffnessLayout) -> StiffnessWriter:

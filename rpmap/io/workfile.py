@@ -45,7 +45,15 @@ import h5py
 import numpy as np
 
 from rpmap.errors import ResultFileError
-from rpmap.io.base import KINDS, READ_ERRORS, attr_text, partial_path, set_attrs, start_result
+from rpmap.io.base import (
+    KINDS,
+    READ_ERRORS,
+    attr_text,
+    partial_path,
+    publish,
+    set_attrs,
+    start_result,
+)
 from rpmap.outputfile import write_error
 
 #: First bytes of every work file (the version is the last character).
@@ -378,6 +386,64 @@ class WorkFile:
         """Close and delete the work file (the job is finished)."""
         self.close()
         self.path.unlink(missing_ok=True)
+
+
+class ChunkWriter:
+    """What the writer of every chunked job (:class:`rpmap.io.areas.MapWriter`,
+    :class:`rpmap.io.capacity.CapacityWriter`, :class:`rpmap.io.stiffness.StiffnessWriter`)
+    does with its work file: which chunks are pending, appending their records, refusing to
+    finish before all are written, and publishing the final file. A subclass builds the records
+    (``write_chunks``) and the final file (``finalize``).
+
+    Attributes
+    ----------
+    path : the final file OUT; partial : its work file ``OUT.partial``; started : ISO 8601 UTC.
+    """
+
+    def __init__(self, path: str | os.PathLike, work: WorkFile, started: str) -> None:
+        self.path = Path(path)
+        self.partial = partial_path(self.path)
+        self.started = started
+        self._work = work
+
+    @property
+    def pending_chunks(self) -> list[int]:
+        """Indices of the chunks not written yet, ascending."""
+        return self._work.pending_chunks
+
+    def _append(self, records: Sequence[tuple[int, Mapping[str, np.ndarray]]]) -> None:
+        """Append one record per chunk (:meth:`WorkFile.append`); records of the wrong shape are
+        a :class:`ResultFileError`, a failed write an ``OutputFileError`` (the chunks of this
+        call are not kept, those before are)."""
+        try:
+            self._work.append(records)
+        except ValueError as e:
+            raise ResultFileError(f"{self.partial}: {e}") from e
+
+    def _check_complete(self) -> None:
+        """Refuse to finish before every chunk is written (:class:`ResultFileError`)."""
+        if self.pending_chunks:
+            raise ResultFileError(
+                f"{self.path}: {len(self.pending_chunks)} chunks are not computed yet"
+            )
+
+    def _publish(self, tmp: Path) -> Path:
+        """Rename the finished ``OUT.tmp`` to OUT, then remove the work file (a failure before
+        the rename leaves it, to finish with ``--resume``)."""
+        self._work.close()
+        publish(tmp, self.path)
+        self._work.remove()
+        return self.path
+
+    def close(self) -> None:
+        """Close without finishing (the .partial file stays; --resume continues it)."""
+        self._work.close()
+
+    def __enter__(self) -> ChunkWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 class FieldReader:
