@@ -101,7 +101,7 @@ from rpmap.io.base import (
 )
 from rpmap.io.capacity import LONG_NAMES as CAPACITY_LONG_NAMES
 from rpmap.io.capacity import create_capacity_group, write_capacity_rows
-from rpmap.io.workfile import ChunkWriter, Field, WorkFile, estimate_bytes
+from rpmap.io.workfile import ChunkWriter, Field, WorkFile, estimate_bytes, header_file
 from rpmap.outputfile import atomic_output
 from rpmap.signs import INDEX_RULE, sign_matrix, sign_string
 
@@ -824,20 +824,8 @@ def _read_work_header(work: Path) -> tuple[MapHeader, str]:
     ResultFileError
         The work file is damaged, foreign, or of another kind or format version (one line).
     """
-    image = WorkFile.read_header(work)
-    try:
-        with h5py.File(io.BytesIO(image), "r") as f:
-            if attr_text(f.attrs.get("format", "")) != FORMAT or int(
-                f.attrs.get("format_version", -1)
-            ) != (FORMAT_VERSION):
-                raise ResultFileError(f"{work}: not an rpmap-areas work file")
-            return _header_from_attrs(f, str(work)), attr_text(f.attrs["started"])
-    except ResultFileError:
-        raise
-    except READ_ERRORS as e:
-        raise ResultFileError(
-            f"{work}: damaged work file ({' '.join(str(e).split())}); run without --resume"
-        ) from e
+    with header_file(work, FORMAT, FORMAT_VERSION) as f:
+        return _header_from_attrs(f, str(work)), attr_text(f.attrs["started"])
 
 
 def _header_from_attrs(f, where: str) -> MapHeader:

@@ -30,13 +30,14 @@ computed again), never taken wrong — their checksums fail.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import math
 import os
 import struct
 import zlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -529,6 +530,37 @@ def header_image(
     return image.getvalue()
 
 
+@contextlib.contextmanager
+def header_file(
+    work: str | os.PathLike, fmt: str, format_version: int | None = None
+) -> Iterator[h5py.File]:
+    """The HDF5 header image of the work file ``work``, open for reading, of format ``fmt``
+    (and ``format_version`` when given).
+
+    Raises
+    ------
+    ResultFileError
+        Damaged, foreign or of another format (one line: run without --resume); also when what
+        the ``with`` body reads is missing or malformed.
+    """
+    work = Path(work)
+    image = WorkFile.read_header(work)
+    try:
+        with h5py.File(io.BytesIO(image), "r") as f:
+            if attr_text(f.attrs.get("format", "")) != fmt or (
+                format_version is not None
+                and int(f.attrs.get("format_version", -1)) != format_version
+            ):
+                raise ResultFileError(f"{work}: not an {fmt} work file")
+            yield f
+    except ResultFileError:
+        raise
+    except READ_ERRORS as e:
+        raise ResultFileError(
+            f"{work}: damaged work file ({' '.join(str(e).split())}); run without --resume"
+        ) from e
+
+
 def read_header_image(work: str | os.PathLike, kind: str) -> tuple[str, int, str]:
     """(definition, chunk size, started) of the work file ``work`` of a ``kind`` result
     (:func:`header_image`).
@@ -538,24 +570,15 @@ def read_header_image(work: str | os.PathLike, kind: str) -> tuple[str, int, str
     ResultFileError
         Damaged, foreign or of another kind (one line: run without --resume).
     """
-    work = Path(work)
-    image = WorkFile.read_header(work)
-    try:
-        with h5py.File(io.BytesIO(image), "r") as f:
-            fmt = KINDS[kind].format
-            if attr_text(f.attrs.get("format", "")) != fmt or DEFINITION_ATTR not in f.attrs:
-                raise ResultFileError(f"{work}: not an {fmt} work file")
-            return (
-                attr_text(f.attrs[DEFINITION_ATTR]),
-                int(f.attrs["chunk_size"]),
-                attr_text(f.attrs["started"]),
-            )
-    except ResultFileError:
-        raise
-    except READ_ERRORS as e:
-        raise ResultFileError(
-            f"{work}: damaged work file ({' '.join(str(e).split())}); run without --resume"
-        ) from e
+    fmt = KINDS[kind].format
+    with header_file(work, fmt) as f:
+        if DEFINITION_ATTR not in f.attrs:
+            raise ResultFileError(f"{work}: not an {fmt} work file")
+        return (
+            attr_text(f.attrs[DEFINITION_ATTR]),
+            int(f.attrs["chunk_size"]),
+            attr_text(f.attrs["started"]),
+        )
 
 
 def stored_chunk_size(out_path: str | os.PathLike, kind: str) -> int | None:
