@@ -73,3 +73,24 @@ def kill_after_chunks(command, work: Path, chunks: int = 3, **popen) -> int:
         proc.wait()
         proc.stderr.close()
     return done
+
+
+def killed_mid_run(command, out: Path, read, **popen) -> Path:
+    """Run ``command`` (writing ``out``) and SIGKILL it after 3 chunks (:func:`kill_after_chunks`);
+    check that it left its work file and no ``out``, with some but not all chunks done, and that
+    ``read`` (the kind's reader) accepts neither. Returns the work file."""
+    import pytest
+
+    from rpmap.errors import ResultFileError
+    from rpmap.io.workfile import work_progress
+
+    work = Path(f"{out}.partial")
+    done = kill_after_chunks(command, work, **popen)
+    assert done >= 3, "the run finished or wrote no chunk before it could be killed"
+    assert not out.exists() and work.exists()
+    chunk_done = work_progress(work)
+    assert 3 <= chunk_done.sum() < chunk_done.size
+    for path in (out, work):  # no reader accepts what the killed run left
+        with pytest.raises(ResultFileError, match="not completed"):
+            read(path)
+    return work

@@ -18,11 +18,10 @@ from rpmap.cli import main
 from rpmap.errors import ResultFileError
 from rpmap.grid import build_axes, poses_of_chunk
 from rpmap.io.capacity import read_capacity
-from rpmap.io.workfile import work_progress
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import load_robot
 from rpmap.signs import sign_matrix
-from tests.conftest import kill_after_chunks, resolve_references
+from tests.conftest import killed_mid_run, resolve_references
 
 ROOT = Path(__file__).resolve().parent.parent
 PLANAR_3RR = ROOT / "robots" / "planar_3rr.yaml"
@@ -312,16 +311,8 @@ def _capacity_command(out: Path, *extra: str) -> list[str]:
 
 def test_sigkill_leaves_no_accepted_file_and_resume_equals_an_uninterrupted_run(tmp_path):
     out = tmp_path / "killed.capacity.h5"
-    work = Path(f"{out}.partial")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}  # the subprocess imports this checkout
-    done = kill_after_chunks(_capacity_command(out), work, cwd=ROOT, env=env)
-    assert done >= 3, "the run finished or wrote no chunk before it could be killed"
-    assert not out.exists() and work.exists()
-    chunk_done = work_progress(work)
-    assert 3 <= chunk_done.sum() < chunk_done.size
-    for path in (out, work):  # no reader accepts what the killed run left
-        with pytest.raises(ResultFileError, match="not completed"):
-            read_capacity(path)
+    work = killed_mid_run(_capacity_command(out), out, read_capacity, cwd=ROOT, env=env)
     result = CliRunner().invoke(main, ["plot", "capacity", str(out), "-o", str(tmp_path / "k.png")])
     assert result.exit_code == 2 and "not completed" in result.output
     # another definition is refused; the same one finishes the work file

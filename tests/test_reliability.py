@@ -21,9 +21,8 @@ from scipy.optimize import linprog
 
 from rpmap.cli import main
 from rpmap.errors import ResultFileError
-from rpmap.io.areas import partial_path, read_map
-from rpmap.io.workfile import work_progress
-from tests.conftest import kill_after_chunks, resolve_references
+from rpmap.io.areas import read_map
+from tests.conftest import killed_mid_run, resolve_references
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = ROOT / "robots"
@@ -364,16 +363,8 @@ def _areas_command(out: Path, *extra: str) -> list[str]:
 
 def test_sigkill_leaves_no_accepted_file_and_resume_completes_it(tmp_path):
     out = tmp_path / "killed.h5"
-    work = partial_path(out)
-    done = kill_after_chunks(_areas_command(out), work, cwd=tmp_path)
-    assert done >= 3, "the run finished or wrote no chunk before it could be killed"
-    assert not out.exists() and work.exists()
-    chunk_done = work_progress(work)
-    assert 3 <= chunk_done.sum() < chunk_done.size
-    # no reader accepts what the killed run left
-    for path in (out, work):
-        with pytest.raises(ResultFileError, match="not completed"):
-            read_map(path)
+    work = killed_mid_run(_areas_command(out), out, read_map, cwd=tmp_path)
+    for path in (out, work):  # nor any command that reads maps
         for args in (
             ["export", path],
             ["compare", path, path],

@@ -14,13 +14,11 @@ import pytest
 from click.testing import CliRunner
 
 from rpmap.cli import main
-from rpmap.errors import ResultFileError
 from rpmap.io.stiffness import read_stiffness_file, write_stiffness_study
-from rpmap.io.workfile import work_progress
 from rpmap.jobs.stiffness import study_stiffness_file
 from rpmap.robot import load_robot
 from rpmap.stiffness.study import grid_poses, run_control_study
-from tests.conftest import kill_after_chunks
+from tests.conftest import killed_mid_run
 from tests.test_cli_capacity import assert_same_capacity_files
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -97,16 +95,8 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run_and_another_definition_
     tmp_path,
 ):
     out = tmp_path / "killed.stiffness.h5"
-    work = Path(f"{out}.partial")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}  # the subprocess imports this checkout
-    done = kill_after_chunks(_control_command(out), work, cwd=ROOT, env=env)
-    assert done >= 3, "the run finished or wrote no chunk before it could be killed"
-    assert not out.exists() and work.exists()
-    chunk_done = work_progress(work)
-    assert 3 <= chunk_done.sum() < chunk_done.size
-    for path in (out, work):  # no reader accepts what the killed run left
-        with pytest.raises(ResultFileError, match="not completed"):
-            read_stiffness_file(path)
+    work = killed_mid_run(_control_command(out), out, read_stiffness_file, cwd=ROOT, env=env)
     # another definition is refused in one line, the work file left as it was
     before = work.read_bytes()
     other_grid = ["--grid", "x=0:0.5:30", "--grid", "y=0:0.5:31"]
