@@ -84,7 +84,7 @@ from rpmap.io.workfile import (
     WorkFile,
     estimate_bytes,
     header_image,
-    read_header_image,
+    resumable,
 )
 from rpmap.signs import INDEX_RULE
 
@@ -388,23 +388,18 @@ def resume_capacity_work(
         grid, load, weights, bounds, threshold or chunk size (one line: run without --resume).
     """
     path = Path(path)
-    work = partial_path(path)
-    if not work.exists():
-        hint = f" ({path} exists and is complete)" if path.exists() else ""
-        raise ResultFileError(f"{work}: nothing to resume{hint}; run without --resume")
-    definition, _, started = read_header_image(work, "capacity")
-    if definition != _definition(root_attrs, axes, margin_attrs):
-        raise ResultFileError(
-            f"{work}: was started with a different robot, grid, load, weights, bounds, "
-            "threshold or chunk size; run without --resume to start again"
-        )
+    started = resumable(
+        path, "capacity", _definition(root_attrs, axes, margin_attrs),
+        "robot, grid, load, weights, bounds, threshold or chunk size",
+    )  # fmt: skip
     layout = _Layout(
         dict(root_attrs), tuple(axes), np.asarray(sign_matrix, dtype=np.int8),
         tuple(sign_strings), dict(margin_attrs),
     )  # fmt: skip
     opened = WorkFile.resume(
-        work, work_fields(len(layout.sign_strings)), layout.n_poses, layout.chunk_size
-    )
+        partial_path(path), work_fields(len(layout.sign_strings)), layout.n_poses,
+        layout.chunk_size,
+    )  # fmt: skip
     return CapacityWriter(path, opened, layout, started)
 
 

@@ -81,7 +81,7 @@ from rpmap.io.base import (
     write_grid,
     write_result,
 )
-from rpmap.io.workfile import ChunkWriter, Field, WorkFile, header_image, read_header_image
+from rpmap.io.workfile import ChunkWriter, Field, WorkFile, header_image, resumable
 from rpmap.stiffness.study import ControlStudy, StudySummary
 from rpmap.stiffness.tasks import StiffnessTaskResult
 
@@ -498,17 +498,11 @@ def resume_stiffness_work(path: str | os.PathLike, layout: StiffnessLayout) -> S
         load, targets, bounds or chunk size (one line: run without --resume).
     """
     path = Path(path)
-    work = partial_path(path)
-    if not work.exists():
-        hint = f" ({path} exists and is complete)" if path.exists() else ""
-        raise ResultFileError(f"{work}: nothing to resume{hint}; run without --resume")
-    definition, _, started = read_header_image(work, "stiffness")
-    if definition != layout.definition:
-        raise ResultFileError(
-            f"{work}: was started with a different robot, task, poses, load, targets, bounds "
-            "or chunk size; run without --resume to start again"
-        )
-    opened = WorkFile.resume(work, layout.fields, layout.n_poses, layout.chunk_size)
+    started = resumable(
+        path, "stiffness", layout.definition,
+        "robot, task, poses, load, targets, bounds or chunk size",
+    )  # fmt: skip
+    opened = WorkFile.resume(partial_path(path), layout.fields, layout.n_poses, layout.chunk_size)
     return StiffnessWriter(path, opened, layout, started)
 
 

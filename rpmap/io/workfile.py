@@ -561,6 +561,30 @@ def header_file(
         ) from e
 
 
+def resumable(path: str | os.PathLike, kind: str, definition: str, defined_by: str) -> str:
+    """The start time of the work file of ``path`` (a ``kind`` result), which ``--resume``
+    continues when it holds ``definition``.
+
+    Raises
+    ------
+    ResultFileError
+        No work file, a damaged or foreign one, or one with another definition: ``defined_by``
+        says what defines it (one line: run without --resume).
+    """
+    path = Path(path)
+    work = partial_path(path)
+    if not work.exists():
+        hint = f" ({path} exists and is complete)" if path.exists() else ""
+        raise ResultFileError(f"{work}: nothing to resume{hint}; run without --resume")
+    stored, _, started = read_header_image(work, kind)
+    if stored != definition:
+        raise ResultFileError(
+            f"{work}: was started with a different {defined_by}; run without --resume to start "
+            "again"
+        )
+    return started
+
+
 def read_header_image(work: str | os.PathLike, kind: str) -> tuple[str, int, str]:
     """(definition, chunk size, started) of the work file ``work`` of a ``kind`` result
     (:func:`header_image`).
