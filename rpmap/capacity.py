@@ -497,14 +497,17 @@ def capacity_for_chunk(
         load = LoadSet(F=np.asarray(load, dtype=float))
     if load is not None and load.F is not None and np.ndim(load.F) == 2:
         load = LoadSet(F=np.asarray(load.F)[tested], ball=load.ball, box=load.box)
-    margin = np.full((P, S), np.nan)
     fixed = np.asarray(getattr(robot, "fixed_signs", np.zeros(J.shape[1])), dtype=np.int8)
     # sign vectors that disagree with a fixed drive sign are not evaluated (margin NaN)
     allowed = np.all((fixed == 0) | (np.asarray(signs) == fixed), axis=1)
-    if tested.any() and allowed.any():
-        margin[np.ix_(tested, allowed)] = capacity_margin(
-            J[tested], np.asarray(signs)[allowed], T_min, T_max, load, weights
-        )
+    if tested.all() and allowed.all():  # a map's usual chunk: no copy into a NaN table
+        margin = capacity_margin(J, np.asarray(signs), T_min, T_max, load, weights)
+    else:
+        margin = np.full((P, S), np.nan)
+        if tested.any() and allowed.any():
+            margin[np.ix_(tested, allowed)] = capacity_margin(
+                J[tested], np.asarray(signs)[allowed], T_min, T_max, load, weights
+            )
     best, best_margin = best_signs(margin)
     return {
         "margin": margin.astype(np.float32),
