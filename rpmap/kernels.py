@@ -6,7 +6,7 @@ index and ``.nbc`` data files in the ``__pycache__`` folder next to the source, 
 its first call compiles. :func:`map_groups` tells which kernel groups a map run calls,
 :func:`cold_kernels` which of them are cold, :func:`compile_seconds` what compiling them takes,
 and :func:`warmup` compiles them (all by default: ``rpmap warmup``), in parallel processes if
-asked.
+asked; :func:`compile_ahead` does that for a run's cold groups before the run starts.
 
 Importing this module does not import numba; the functions do.
 """
@@ -270,6 +270,21 @@ def _tasks(groups: list[str], jobs: int) -> list[list[str]]:
     return tasks
 
 
+def _compile_in_processes(tasks: list[list[str]]) -> list[list[tuple[str, float, float]]]:
+    """:func:`_compile_groups` of every task at once: the first here, each other in a fresh
+    process of its own (this process needs numba and those kernels anyway; a process more would
+    pay numba's start-up again)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    # fresh interpreters ("spawn"): nothing of this process's numba (LLVM) state is forked
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(len(tasks) - 1, mp_context=context) as pool:
+        others = [pool.submit(_compile_groups, task) for task in tasks[1:]]
+        here = _compile_groups(tasks[0])
+        return [here, *(future.result() for future in others)]
+
+
 def warmup(
     report: Callable[[str, str, tuple[float, float] | None], None] = lambda *a: None,
     groups: Iterable[str] | None = None,
@@ -278,8 +293,8 @@ def warmup(
     """Compile (or load from numba's cache) the kernels of ``groups`` (default: all) once.
 
     With ``jobs`` > 1 the cold groups (:func:`cold_kernels`) are compiled in up to that many
-    fresh processes at once, each writing numba's cache (which this process loads on first use);
-    otherwise every group is compiled or loaded here. ``report(group, kernel, seconds)`` is
+    processes at once, this one and fresh ones, which write numba's cache (this process loads
+    their kernels from it on first use); otherwise every group is compiled or loaded here. ``report(group, kernel, seconds)`` is
     called once per entry point: as it is compiled (``seconds`` = (wall, CPU) of its compile,
     helpers included) and, at the end, with ``seconds=None`` for those that were cached. Returns
     the total wall time, s.
@@ -292,13 +307,7 @@ def warmup(
     total = time.perf_counter()
     tasks = _tasks(cold_kernels(groups), jobs) if jobs > 1 else []
     if len(tasks) > 1:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        # fresh interpreters ("spawn"): nothing of this process's numba (LLVM) state is forked
-        context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(len(tasks), mp_context=context) as pool:
-            results = list(pool.map(_compile_groups, tasks))
+        results = _compile_in_processes(tasks)
     else:
         results = [_compile_groups(groups)]
     compiled: set[str] = set()
@@ -311,3 +320,26 @@ def warmup(
         if name not in compiled:
             report(group, name, None)
     return time.perf_counter() - total
+
+
+def compile_ahead(groups: Iterable[str], jobs: int) -> bool:
+    """Compile the cold kernels of ``groups`` now, in up to ``jobs`` processes at once
+    (:func:`warmup`), where the run that calls them would compile them one after another on first
+    use. True when it did; nothing for a warm cache, ``jobs`` <= 1 or cold groups that make one
+    task (they would compile in one process either way).
+
+    A pool that cannot start or breaks (no processes to be had, a worker killed) is logged and
+    left: the run then compiles on first use as it would have with one job.
+    """
+    cold = cold_kernels(groups)
+    if jobs <= 1 or len(_tasks(cold, jobs)) < 2:
+        return False
+    from concurrent.futures.process import BrokenProcessPool
+
+    try:
+        warmup(groups=cold, jobs=jobs)
+    except (OSError, BrokenProcessPool) as exc:
+        log.warning("compiling in %d processes failed (%s): the run compiles them itself", jobs, exc)
+        return False
+    return True
+

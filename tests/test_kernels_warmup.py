@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -162,11 +163,88 @@ def test_kernels_start_without_scipy_linalg_and_numba_still_has_blas():
 
 
 def test_warmup_in_parallel_processes_reports_every_entry_point_once(monkeypatch):
-    """rpmap warmup -j 2: the groups go to two fresh processes (here as if cold: the processes
-    load them from the cache) and every entry point is reported once."""
+    """rpmap warmup -j 2: the groups go to two processes, this one and a fresh one (here as if
+    cold: they load them from the cache), and every entry point is reported once."""
     groups = ["bit tables n < 6", "labelling in slabs"]
     monkeypatch.setattr(kernels, "cold_kernels", lambda gs: list(gs))
     assert len(kernels._tasks(groups, 2)) == 2
     seen: list[str] = []
     kernels.warmup(lambda group, kernel, seconds: seen.append(kernel), groups=groups, jobs=2)
     assert sorted(seen) == sorted({k for g in groups for k in kernels.KERNEL_GROUPS[g][1]})
+
+
+def test_compile_ahead_only_where_parallel_processes_can_gain(monkeypatch):
+    """A run's cold groups compile ahead in parallel processes only when they make two tasks or
+    more and more than one job is allowed; a warm cache or -j 1 leaves them to first use."""
+    calls: list[tuple[list[str], int]] = []
+    monkeypatch.setattr(kernels, "warmup", lambda groups, jobs: calls.append((groups, jobs)))
+    two = ["kinematics", "nullspace engine r = 2"]
+    monkeypatch.setattr(kernels, "cold_kernels", lambda gs: [])
+    assert not kernels.compile_ahead(two, 2)
+    monkeypatch.setattr(kernels, "cold_kernels", lambda gs: [g for g in gs if g != "labelling"])
+    assert not kernels.compile_ahead(two, 1)
+    assert not kernels.compile_ahead(["kinematics", "labelling"], 2)  # one cold group: one task
+    assert calls == []
+    assert kernels.compile_ahead([*two, "labelling"], 2)
+    assert calls == [(two, 2)]  # the cold ones only
+
+
+def test_compile_ahead_falls_back_to_first_use_when_the_pool_breaks(monkeypatch, caplog):
+    from concurrent.futures.process import BrokenProcessPool
+
+    def broken(groups, jobs):
+        raise BrokenProcessPool("a worker was killed")
+
+    monkeypatch.setattr(kernels, "cold_kernels", lambda gs: list(gs))
+    monkeypatch.setattr(kernels, "warmup", broken)
+    assert not kernels.compile_ahead(["kinematics", "nullspace engine r = 2"], 2)
+    assert "the run compiles them itself" in caplog.text
+
+
+def test_a_cold_run_with_two_jobs_compiles_ahead_in_two_processes(tmp_path, monkeypatch):
+    """rpmap areas -j 2 on a cold cache: the notice and the estimate count two processes, the
+    cold groups go to two processes before the run (here they load the cache), and the
+    map equals the one of a warm -j 1 run."""
+    import h5py
+    import numpy as np
+
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one core: compiling ahead needs two")
+    CliRunner().invoke(main, ["warmup"], catch_exceptions=False)
+    grid = ["--grid", "x=0.1:0.4:4", "--grid", "y=0.1:0.4:4"]
+    warm_out, cold_out = tmp_path / "warm.h5", tmp_path / "cold.h5"
+    warm = CliRunner().invoke(
+        main, ["areas", str(PLANAR_4RR), *grid, "-j", "1", "-o", str(warm_out)],
+        catch_exceptions=False,
+    )
+    assert warm.exit_code == 0, warm.output
+    monkeypatch.setattr(kernels, "index_path", lambda d: tmp_path / "missing.nbi")
+    pools: list[list[list[str]]] = []
+    real_pool = kernels._compile_in_processes
+    monkeypatch.setattr(
+        kernels, "_compile_in_processes", lambda tasks: pools.append(tasks) or real_pool(tasks)
+    )
+    cold = CliRunner().invoke(
+        main, ["areas", str(PLANAR_4RR), *grid, "-j", "2", "-o", str(cold_out)],
+        catch_exceptions=False,
+    )
+    assert cold.exit_code == 0, cold.output
+    groups = ["kinematics", "nullspace engine r = 2", "labelling", "bit tables n < 6"]
+    seconds = kernels.compile_seconds(groups, jobs=2)
+    assert seconds < kernels.compile_seconds(groups)
+    assert f"first run only, about {seconds:.0f} s in 2 processes" in cold.stderr
+    assert len(pools) == 1 and len(pools[0]) == 2  # one pool, two processes
+    assert sorted(g for t in pools[0] for g in t) == sorted(groups)
+    with h5py.File(warm_out) as a, h5py.File(cold_out) as b:
+        names = _datasets(a)
+        assert "result/good" in names and names == _datasets(b)
+        for name in names:
+            assert np.array_equal(a[name][()], b[name][()]), name
+
+
+def _datasets(f) -> list[str]:
+    import h5py
+
+    names: list[str] = []
+    f.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
+    return names

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -153,6 +154,7 @@ def areas(
     from rpmap.grid import DEFAULT_CHUNK_SIZE, build_axes, count_chunks, grid_shape
     from rpmap.io.areas import estimate_output_bytes, estimate_work_bytes, partial_path
     from rpmap.jobs import check_resources, estimate_seconds, map_areas
+    from rpmap.kernels import compile_ahead
     from rpmap.robot import load_robot
 
     if not singular_threshold >= 0:
@@ -189,7 +191,10 @@ def areas(
         compiled=not numpy_only,
         capacity=capacity is not None,
     )
-    seconds += compile_notice(_kernel_groups(feasibility_engine, robot, shape, numpy_only), quiet)
+    groups = _kernel_groups(feasibility_engine, robot, shape, numpy_only)
+    # cold kernels compile before the run in up to -j processes (on this machine's cores)
+    compile_jobs = max(1, min(jobs, os.cpu_count() or 1))
+    seconds += compile_notice(groups, quiet, compile_jobs)
     check_resources(out, n_bytes + work_bytes, feasibility_engine, robot.n, seconds, force)
     if not quiet:
         workers = (
@@ -205,6 +210,7 @@ def areas(
         if not resume and partial_path(out).exists():
             click.echo(f"note: starting again, discarding {partial_path(out)}", err=True)
     try:
+        compile_ahead(groups, compile_jobs)
         mf = map_areas(
             robot,
             axes,

@@ -10,20 +10,21 @@ import click
 from rpmap.limits import MAX_JOBS
 
 
-def compile_notice(groups: Iterable[str], quiet: bool = False) -> float:
+def compile_notice(groups: Iterable[str], quiet: bool = False, jobs: int = 1) -> float:
     """Print the compile notice on stderr (unless ``quiet``) when a kernel of ``groups`` is cold;
-    the estimated compile seconds (0 when every kernel is cached). The kernels compile on first
-    use, in the run's own process."""
+    the estimated compile seconds (0 when every kernel is cached) in ``jobs`` processes at once
+    (:func:`rpmap.kernels.compile_ahead`; 1: on first use, in the run's own process)."""
     from rpmap.kernels import cold_kernels, compile_seconds
 
     cold = cold_kernels(groups)
     if not cold:
         return 0.0
-    seconds = compile_seconds(cold)
+    seconds = compile_seconds(cold, jobs)
     if not quiet:
+        where = f" in {jobs} processes" if jobs > 1 and seconds < compile_seconds(cold) else ""
         click.echo(
             f"rpmap: compiling kernels ({', '.join(cold)}) — first run only, about "
-            f"{seconds:.0f} s (`rpmap warmup` compiles them all ahead)",
+            f"{seconds:.0f} s{where} (`rpmap warmup` compiles them all ahead)",
             err=True,
         )
     return seconds
