@@ -31,6 +31,8 @@ import time
 import warnings
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 OCTAPOD = ROOT / "robots" / "octapod.yaml"
 GRID = ["x=-0.1:0.1:10", "y=-0.1:0.1:10", "z=0.4:0.6:10",
@@ -180,13 +182,11 @@ print(time.perf_counter() - s)
     aot_bind = f"import sys; sys.path.insert(0, {str(tmp)!r}); from aot_kinematics import kinematics_kernel as kernel"
     jit_bind = "from rpmap.kinematics._kernels import kinematics_kernel as kernel"
     rows, equal = {"AOT (numba.pycc)": [], "JIT (numba's cache)": []}, True
-    for i in range(repeat):
+    for _ in range(repeat):
         for name, bind in (("AOT (numba.pycc)", aot_bind), ("JIT (numba's cache)", jit_bind)):
             out = str(tmp / f"{'aot' if 'AOT' in name else 'jit'}.npy")
             rows[name].append(python(TIMED.format(bind=bind, arrays=arrays, poses=100_000,
                                                   repeat=10, out=out)))
-        import numpy as np
-
         a, b = np.load(tmp / "aot.npy"), np.load(tmp / "jit.npy")
         equal &= bool(np.array_equal(a, b, equal_nan=True))
     lines = [f"\n### aot (load before {load()})\n",

@@ -21,6 +21,7 @@ BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
         ["bench_kinematics.py", "--poses", "200"],
         ["bench_trajectory.py", "--repeat", "1"],
         ["bench_control.py", "--repeat", "1", "--points", "20", "--solver-points", "5"],
+        ["bench_floor.py", "--repeat", "1", "--section", "startup"],
     ],
     ids=lambda args: args[0],
 )

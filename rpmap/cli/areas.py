@@ -64,7 +64,9 @@ def _kernel_groups(
     "An angle over a full turn (e.g. psi=-180:180:37) wraps; its duplicate end point is dropped.",
 )
 @runner_options(
-    "Worker processes (with --backend dask: tasks at once; default the whole cluster).", "1024"
+    "Worker processes (with --backend dask: tasks at once; default the whole cluster); on a "
+    "first run also the processes compiling its kernels (at most the cores).",
+    "1024",
 )
 @click.option(
     "-o",
