@@ -331,8 +331,10 @@ def compile_ahead(groups: Iterable[str], jobs: int) -> bool:
     A pool that cannot start or breaks (no processes to be had, a worker killed) is logged and
     left: the run then compiles on first use as it would have with one job.
     """
+    if jobs <= 1:
+        return False
     cold = cold_kernels(groups)
-    if jobs <= 1 or len(_tasks(cold, jobs)) < 2:
+    if len(_tasks(cold, jobs)) < 2:
         return False
     from concurrent.futures.process import BrokenProcessPool
 

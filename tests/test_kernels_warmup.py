@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from pathlib import Path
@@ -248,3 +249,24 @@ def _datasets(f) -> list[str]:
     names: list[str] = []
     f.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
     return names
+
+
+def test_a_tiny_chunk_size_is_refused_before_any_kernel_compiles(tmp_path, monkeypatch):
+    """--chunk-size 1 on a grid of more than MAX_CHUNKS poses: one line, exit 2, and neither the
+    compile notice nor compiling ahead has run (a cold cache would compile for seconds first)."""
+    from rpmap.limits import MAX_CHUNKS
+
+    def never(*args, **kwargs):
+        raise AssertionError("kernels looked at before the chunk count was checked")
+
+    monkeypatch.setattr(kernels, "compile_ahead", never)
+    monkeypatch.setattr(kernels, "cold_kernels", never)
+    side = math.isqrt(MAX_CHUNKS) + 1
+    grid = ["--grid", f"x=0.1:0.4:{side}", "--grid", f"y=0.1:0.4:{side}"]
+    result = CliRunner().invoke(
+        main, ["areas", str(PLANAR_4RR), *grid, "--chunk-size", "1", "-o", str(tmp_path / "a.h5")]
+    )
+    assert result.exit_code == 2, result.output
+    assert f"more than {MAX_CHUNKS}" in result.stderr
+    assert "Traceback" not in result.output
+    assert not list(tmp_path.iterdir())

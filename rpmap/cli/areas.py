@@ -153,7 +153,13 @@ def areas(
     from rpmap.cli.summary import preamble_text, summary_text
     from rpmap.errors import PoseError
     from rpmap.feasibility import DriveBounds, make_engine
-    from rpmap.grid import DEFAULT_CHUNK_SIZE, build_axes, count_chunks, grid_shape
+    from rpmap.grid import (
+        DEFAULT_CHUNK_SIZE,
+        build_axes,
+        check_chunk_count,
+        count_chunks,
+        grid_shape,
+    )
     from rpmap.io.areas import estimate_output_bytes, estimate_work_bytes, partial_path
     from rpmap.jobs import check_resources, estimate_seconds, map_areas
     from rpmap.kernels import compile_ahead
@@ -177,6 +183,10 @@ def areas(
     out = Path(output) if output else Path(f"{Path(robot_file).stem}.areas.h5")
     check_outputs({"ROBOT_FILE": robot_file}, {"-o": out})
     shape = grid_shape(axes)
+    # a tiny --chunk-size is refused before any kernel compiles (map_areas checks again with the
+    # chunk size it resolves: on --resume without one, the unfinished file's)
+    if chunk_size is not None or not resume:
+        check_chunk_count(math.prod(shape), chunk_size or DEFAULT_CHUNK_SIZE)
     n_bytes = estimate_output_bytes(shape, robot.n)
     # the work file OUT.partial (uncompressed results) is there until the map file is written
     work_bytes = estimate_work_bytes(
