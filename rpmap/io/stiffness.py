@@ -82,6 +82,7 @@ from rpmap.io.base import (
     write_result,
 )
 from rpmap.io.workfile import ChunkWriter, Field, WorkFile, header_image, resumable
+from rpmap.stiffness.matrices import positive_definite_of, stiffness_eigenvalues
 from rpmap.stiffness.study import ControlStudy, StudySummary
 from rpmap.stiffness.tasks import StiffnessTaskResult
 
@@ -389,10 +390,12 @@ def _write_study(
             n_equations=int(layout.attrs["n_equations"]),
             criterion=str(layout.attrs["criterion"]),
         )
-        positive = result.positive_definite()
+        K_X = result.K_X
+        eigenvalues = stiffness_eigenvalues(K_X)
+        positive = positive_definite_of(eigenvalues)
         values = {FIELD_DATASETS[k]: v for k, v in rows.items()}
-        values["result/K_X"] = result.K_X
-        values["result/eigenvalues"] = result.eigenvalues()
+        values["result/K_X"] = K_X
+        values["result/eigenvalues"] = eigenvalues
         values["result/positive_definite"] = positive
         if b > a:
             for name, v in values.items():

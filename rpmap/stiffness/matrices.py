@@ -195,7 +195,13 @@ def is_positive_definite(K: ArrayLike) -> NDArray[np.bool_]:
     The smallest eigenvalue must exceed ``POSITIVE_DEFINITE_RTOL`` times the largest eigenvalue
     magnitude (and be > 0).
     """
-    eig = stiffness_eigenvalues(K)
+    return positive_definite_of(stiffness_eigenvalues(K))
+
+
+def positive_definite_of(eig: ArrayLike) -> NDArray[np.bool_]:
+    """:func:`is_positive_definite` from the eigenvalues (P, m), ascending, of
+    :func:`stiffness_eigenvalues` (for callers that keep them too)."""
+    eig = np.asarray(eig, dtype=np.float64)
     with np.errstate(invalid="ignore"):
         scale = np.max(np.abs(eig), axis=1)
         return np.nan_to_num(eig[:, 0], nan=-1.0) > POSITIVE_DEFINITE_RTOL * np.nan_to_num(scale)
