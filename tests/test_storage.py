@@ -365,14 +365,16 @@ def test_finalize_reads_the_work_file_in_bounded_slabs(tmp_path, monkeypatch):
     import rpmap.io.areas
 
     monkeypatch.setattr(rpmap.io.areas, "SLAB_POSES", 2 * 23)
+    from rpmap.io.workfile import WorkFile
+
     reads = []
-    read_bits = rpmap.io.areas._read_bits
+    read = WorkFile.read
 
-    def recording(ds, start, stop):
+    def recording(self, name, start, stop):
         reads.append(stop - start)
-        return read_bits(ds, start, stop)
+        return read(self, name, start, stop)
 
-    monkeypatch.setattr(rpmap.io.areas, "_read_bits", recording)
+    monkeypatch.setattr(WorkFile, "read", recording)
     run(tmp_path / "bounded.areas.h5")
     assert reads and max(reads) <= 2 * 23
 

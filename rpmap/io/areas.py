@@ -101,7 +101,14 @@ from rpmap.io.base import (
 )
 from rpmap.io.capacity import LONG_NAMES as CAPACITY_LONG_NAMES
 from rpmap.io.capacity import create_capacity_group, write_capacity_rows
-from rpmap.io.workfile import ChunkWriter, Field, WorkFile, estimate_bytes, header_file
+from rpmap.io.workfile import (
+    ChunkWriter,
+    Field,
+    WorkFile,
+    estimate_bytes,
+    header_file,
+    work_to_resume,
+)
 from rpmap.outputfile import atomic_output
 from rpmap.signs import INDEX_RULE, sign_matrix, sign_string
 
@@ -450,11 +457,11 @@ class MapWriter(ChunkWriter):
                 del reachable, singular
                 if h.capacity is not None:
                     _copy_capacity_rows(src, out, a, b, S, run_all)
-                undecided_slab = _read_bits(src.field("undecided"), a, b)
+                undecided_slab = src.read("undecided", a, b)
                 undecided_count += _bit_counts(undecided_slab, S)
                 _write_bits(undecided_ds, a, undecided_slab, run_all)
                 del undecided_slab
-                good_slab = _read_bits(src.field("good"), a, b)
+                good_slab = src.read("good", a, b)
                 good_count += _bit_counts(good_slab, S)
                 mirror_differs |= _mirror_differences(good_slab, S)
                 _write_bits(good_ds, a, good_slab, run_all)
@@ -524,7 +531,7 @@ class MapWriter(ChunkWriter):
                     stitchers = {k: AreaStitcher(wraps[0], shape[0]) for k in members}
                     for r0, r1 in slabs:  # first labelling: join across slab boundaries
                         column_of, columns = _sign_columns(
-                            _read_bits(src.field("good"), r0 * plane, r1 * plane), members
+                            src.read("good", r0 * plane, r1 * plane), members
                         )
                         slab_shape = (r1 - r0, *shape[1:])
 
@@ -544,7 +551,7 @@ class MapWriter(ChunkWriter):
                         found[k] = final[k][1:]
                     for j, (r0, r1) in enumerate(slabs):  # again, with the final numbering
                         column_of, columns = _sign_columns(
-                            _read_bits(src.field("good"), r0 * plane, r1 * plane), members
+                            src.read("good", r0 * plane, r1 * plane), members
                         )
                         slab_shape = (r1 - r0, *shape[1:])
 
@@ -673,11 +680,6 @@ def _copy_capacity_rows(
     for a in range(start, stop, step):
         b = min(stop, a + step)
         write_capacity_rows(out, a, {k: src.read(k, a, b) for k in CAPACITY_ROWS}, run_all)
-
-
-def _read_bits(ds, start: int, stop: int) -> np.ndarray:
-    """Rows [start, stop) of a packed bit table (P, B) as a C-contiguous uint8 array."""
-    return np.ascontiguousarray(ds[start:stop], dtype=np.uint8)
 
 
 def _write_bits(ds, start: int, packed: np.ndarray, run_all) -> None:
@@ -923,10 +925,7 @@ def resume_map(out_path: str | os.PathLike, header: MapHeader) -> MapWriter:
         line: run without --resume).
     """
     out_path = Path(out_path)
-    work = partial_path(out_path)
-    if not work.exists():
-        hint = f" ({out_path} exists and is complete)" if out_path.exists() else ""
-        raise ResultFileError(f"{work}: nothing to resume{hint}; run without --resume")
+    work = work_to_resume(out_path)
     stored, started = _read_work_header(work)
     diffs = _header_differences(stored, header)
     if diffs:

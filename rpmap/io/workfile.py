@@ -46,6 +46,7 @@ import h5py
 import numpy as np
 
 from rpmap.errors import ResultFileError
+from rpmap.grid import chunk_range, count_chunks
 from rpmap.io.base import (
     KINDS,
     READ_ERRORS,
@@ -126,8 +127,8 @@ class WorkFile:
 
     def rows_of(self, k: int) -> int:
         """Poses of chunk ``k``."""
-        start = int(k) * self.chunk_size
-        return max(0, min(start + self.chunk_size, self.n_poses) - start)
+        start, stop = chunk_range(self.n_poses, self.chunk_size, k)
+        return max(0, stop - start)
 
     @property
     def done(self) -> np.ndarray:
@@ -174,7 +175,7 @@ class WorkFile:
         path = Path(path)
         definition = cls._definition(fields, n_poses, chunk_size)
         lengths = _FILE_HEAD.pack(len(definition), len(image), 0)[:16]
-        crc = zlib.crc32(definition, zlib.crc32(image, zlib.crc32(MAGIC + lengths)))
+        crc = _header_crc(lengths, definition, image)
         head = MAGIC + lengths + struct.pack("<I", crc & 0xFFFFFFFF) + definition + image
         tmp = Path(str(path) + ".tmp")
         try:
@@ -196,7 +197,7 @@ class WorkFile:
             fd = os.open(path, os.O_RDWR)
         except OSError as e:
             raise write_error(path, e) from e
-        n_chunks = -(-int(n_poses) // int(chunk_size)) if n_poses else 0
+        n_chunks = count_chunks(n_poses, chunk_size)
         return cls(
             path, fd, fields, n_poses, chunk_size, image, len(head),
             np.full(n_chunks, -1, dtype=np.int64),
@@ -252,7 +253,7 @@ class WorkFile:
                 definition, image, start = _read_head(fh, path)
                 if definition != cls._definition(fields, n_poses, chunk_size):
                     raise _damaged(path, "made for another layout of results")
-                n_chunks = -(-int(n_poses) // int(chunk_size)) if n_poses else 0
+                n_chunks = count_chunks(n_poses, chunk_size)
                 offsets = np.full(n_chunks, -1, dtype=np.int64)
                 crcs = np.zeros((n_chunks, len(fields)), dtype=np.uint32)
                 end = _scan_records(fh, start, fields, n_poses, chunk_size, offsets, crcs)
@@ -352,7 +353,7 @@ class WorkFile:
         if stop <= start:
             return out
         c = self.chunk_size
-        fd = self._fd if self._fd is not None else None
+        fd = self._fd
         if fd is None:
             raise ValueError(f"{self.path}: work file is closed")
         for k in range(start // c, (stop - 1) // c + 1):
@@ -372,10 +373,6 @@ class WorkFile:
             a, b = max(start, k * c), min(stop, k * c + rows)
             out[a - start : b - start] = rows_k[a - k * c : b - k * c]
         return out
-
-    def field(self, name: str) -> FieldReader:
-        """``work.field(name)[a:b]`` is ``work.read(name, a, b)``."""
-        return FieldReader(self, name)
 
     def close(self) -> None:
         """Close the file (it stays: ``--resume`` continues it)."""
@@ -447,22 +444,6 @@ class ChunkWriter:
         self.close()
 
 
-class FieldReader:
-    """One field of a work file, sliced like a dataset: ``reader[a:b]``."""
-
-    def __init__(self, work: WorkFile, name: str) -> None:
-        self.work = work
-        self.name = name
-        f = work.fields[work._index[name]]
-        self.shape = (work.n_poses, *f.row_shape)
-
-    def __getitem__(self, rows: slice) -> np.ndarray:
-        start, stop, step = rows.indices(self.work.n_poses)
-        if step != 1:
-            raise ValueError("rows must be a contiguous slice")
-        return self.work.read(self.name, start, stop)
-
-
 #: Bytes allowed for a work file's header in :func:`estimate_bytes` (its HDF5 image holds the
 #: robot file text, the grid and the attributes: 16-20 kB on the shipped robots).
 HEADER_ALLOWANCE = 1 << 16
@@ -473,7 +454,7 @@ def estimate_bytes(
 ) -> int:
     """Size in bytes of a work file once every chunk is written: ``header_bytes`` for its header,
     then one record per chunk (its head and its rows)."""
-    n_chunks = -(-int(n_poses) // max(1, int(chunk_size))) if n_poses else 0
+    n_chunks = count_chunks(n_poses, max(1, int(chunk_size)))
     head = _RECORD_HEAD.size + 4 * len(fields) + 4
     return int(header_bytes + n_chunks * head + int(n_poses) * sum(f.row_bytes for f in fields))
 
@@ -495,7 +476,7 @@ def work_progress(path: str | os.PathLike, fields: Sequence[Field] | None = None
             stored = [Field(name, dtype, tuple(shape)) for name, dtype, shape in spec["fields"]]
             n_poses, chunk_size = int(spec["n_poses"]), int(spec["chunk_size"])
             fields = stored if fields is None else fields
-            n_chunks = -(-n_poses // chunk_size) if n_poses else 0
+            n_chunks = count_chunks(n_poses, chunk_size)
             offsets = np.full(n_chunks, -1, dtype=np.int64)
             crcs = np.zeros((n_chunks, len(fields)), dtype=np.uint32)
             _scan_records(fh, start, fields, n_poses, chunk_size, offsets, crcs)
@@ -561,6 +542,22 @@ def header_file(
         ) from e
 
 
+def work_to_resume(path: str | os.PathLike) -> Path:
+    """The work file that ``--resume`` of the result ``path`` continues.
+
+    Raises
+    ------
+    ResultFileError
+        There is none (one line, saying whether ``path`` is already complete).
+    """
+    path = Path(path)
+    work = partial_path(path)
+    if not work.exists():
+        hint = f" ({path} exists and is complete)" if path.exists() else ""
+        raise ResultFileError(f"{work}: nothing to resume{hint}; run without --resume")
+    return work
+
+
 def resumable(path: str | os.PathLike, kind: str, definition: str, defined_by: str) -> str:
     """The start time of the work file of ``path`` (a ``kind`` result), which ``--resume``
     continues when it holds ``definition``.
@@ -571,11 +568,7 @@ def resumable(path: str | os.PathLike, kind: str, definition: str, defined_by: s
         No work file, a damaged or foreign one, or one with another definition: ``defined_by``
         says what defines it (one line: run without --resume).
     """
-    path = Path(path)
-    work = partial_path(path)
-    if not work.exists():
-        hint = f" ({path} exists and is complete)" if path.exists() else ""
-        raise ResultFileError(f"{work}: nothing to resume{hint}; run without --resume")
+    work = work_to_resume(path)
     stored, _, started = read_header_image(work, kind)
     if stored != definition:
         raise ResultFileError(
@@ -644,6 +637,11 @@ def _fsync_folder(folder: Path) -> None:
         os.close(fd)
 
 
+def _header_crc(lengths: bytes, definition: bytes, image: bytes) -> int:
+    """CRC32 of a work file's header: magic, lengths, definition and image."""
+    return zlib.crc32(definition, zlib.crc32(image, zlib.crc32(MAGIC + lengths)))
+
+
 def _read_head(fh: Any, path: Path) -> tuple[bytes, bytes, int]:
     """(definition, header image, offset of the first record) of an open work file."""
     head = fh.read(len(MAGIC) + _FILE_HEAD.size)
@@ -655,7 +653,7 @@ def _read_head(fh: Any, path: Path) -> tuple[bytes, bytes, int]:
     definition = fh.read(n_def)
     image = fh.read(n_image)
     lengths = head[len(MAGIC) : len(MAGIC) + 16]
-    expected = zlib.crc32(definition, zlib.crc32(image, zlib.crc32(MAGIC + lengths)))
+    expected = _header_crc(lengths, definition, image)
     if len(definition) != n_def or len(image) != n_image or expected & 0xFFFFFFFF != crc:
         raise _damaged(path, "its header does not match its checksum")
     return definition, image, len(head) + n_def + n_image
@@ -684,7 +682,8 @@ def _scan_records(
         (head_crc,) = struct.unpack("<I", head[-4:])
         if magic != _RECORD_MAGIC or zlib.crc32(head[:-4]) & 0xFFFFFFFF != head_crc:
             return position
-        expected_rows = max(0, min(k * chunk_size + chunk_size, n_poses) - k * chunk_size)
+        first, stop = chunk_range(n_poses, chunk_size, k)
+        expected_rows = max(0, stop - first)
         if k >= n_chunks or rows != expected_rows:
             return position
         field_crcs = struct.unpack(f"<{len(fields)}I", head[_RECORD_HEAD.size : -4])
@@ -710,10 +709,10 @@ __all__ = [
     "HEADER_ALLOWANCE",
     "MAGIC",
     "Field",
-    "FieldReader",
     "WorkFile",
     "estimate_bytes",
     "header_image",
     "read_header_image",
     "work_progress",
+    "work_to_resume",
 ]
