@@ -35,7 +35,7 @@ import numpy as np
 from rpmap._numba import njit
 from rpmap.kinematics import CONDITIONING_SVD_BELOW
 from rpmap.kinematics._kernels import kinematics_kernel
-from rpmap.robot.legs import LEG_SINGULARITY_TOLERANCE
+from rpmap.kinematics.compiled import LEG_TOLERANCE_KERNEL
 
 #: Rank test of J⁺: a pose counts as singular when min |R_jj| ≤ RANK_RTOL · max |R_jj|.
 RANK_RTOL = 1e-10
@@ -564,9 +564,6 @@ def distribute_kernel(J, F, params, mode, iwork, work, out):
         out[pt, n + 1] = 0.0 if ok else (viol if math.isfinite(viol) else math.inf)
 
 
-SINGULAR_LEG_TOL2 = 2.0 * LEG_SINGULARITY_TOLERANCE  # as rpmap.kinematics.compiled passes it
-
-
 @njit(cache=True, nogil=True, error_model="numpy")
 def distribute_poses_kernel(
     poses, platform, dim, kinds, base, anchor, legs, scale, F, params, mode, iwork, work, J, out
@@ -574,11 +571,9 @@ def distribute_poses_kernel(
     """:func:`distribute_kernel` at poses (P, m) instead of J⁺: the robot's arrays are those of
     :class:`rpmap.kinematics.compiled.CompiledRobot` (platform … scale), J (P, n, m) receives J⁺
     (NaN rows where a leg does not close, which give NaN forces)."""
-    P = poses.shape[0]
-    reachable = np.empty(P, dtype=np.bool_)
-    conditioning = np.empty(P)  # computed by the kinematics, not needed here
-    kinematics_kernel(
-        poses, platform, dim, kinds, base, anchor, legs, scale, SINGULAR_LEG_TOL2,
-        CONDITIONING_SVD_BELOW, reachable, J, conditioning,
+    reachable = np.empty(poses.shape[0], dtype=np.bool_)
+    kinematics_kernel(  # an empty conditioning array: J⁺ only
+        poses, platform, dim, kinds, base, anchor, legs, scale, LEG_TOLERANCE_KERNEL,
+        CONDITIONING_SVD_BELOW, reachable, J, np.empty(0),
     )
     distribute_kernel(J, F, params, mode, iwork, work, out)

@@ -299,6 +299,8 @@ def kinematics_kernel(
                 for j in range(m):
                     jac[t, k, j] = np.nan
         reachable[t] = all_ok
+        if cond.shape[0] == 0:  # J⁺ only (the control distributor): no conditioning
+            continue
         if not all_ok:
             cond[t] = 0.0
             continue

@@ -31,6 +31,9 @@ from rpmap.robot.model import Robot
 
 PLATFORM_CODES = {"point2d": 0, "planar": 1, "point3d": 2, "spatial": 3}
 
+#: The kinematics kernel's singular-leg tolerance: ``|F_φ| > LEG_TOLERANCE_KERNEL · scale``.
+LEG_TOLERANCE_KERNEL = 2.0 * LEG_SINGULARITY_TOLERANCE
+
 
 @dataclass(frozen=True)
 class CompiledRobot:
@@ -115,7 +118,7 @@ def compiled_kinematics(
     conditioning = np.empty(P)
     kinematics_kernel(
         poses, robot.platform, robot.dim, robot.leg_kind, robot.base, robot.anchor, robot.params,
-        robot.scale, 2.0 * LEG_SINGULARITY_TOLERANCE, CONDITIONING_SVD_BELOW,
+        robot.scale, LEG_TOLERANCE_KERNEL, CONDITIONING_SVD_BELOW,
         reachable, jacobian, conditioning,
     )
     redo = np.flatnonzero(np.isnan(conditioning))  # small ratios: from the singular values
