@@ -76,6 +76,10 @@ from rpmap.inputfile import (
     read_yaml_file,
 )
 
+# the largest magnitude of any number in a cycle file too (SI units, degrees for angles): beyond
+# it lies a unit error, and squares and products of such numbers overflow along the way
+from rpmap.robot.schema import MAX_MAGNITUDE
+
 #: Coordinates that are angles when the caller does not say (contract names).
 ANGULAR_NAMES = frozenset({"psi", "roll", "pitch", "yaw"})
 #: ``from`` pose vs previous end: allowed mismatch, m (rad for angles).
@@ -285,11 +289,6 @@ class _Ctx:
             (c + "_deg" if a else c): i
             for i, (c, a) in enumerate(zip(self.coordinates, self.angular, strict=True))
         }
-
-
-#: Largest magnitude of any number in a cycle file (SI units, degrees for angles): beyond it
-#: lies a unit error, and squares and products of such numbers overflow along the way.
-MAX_MAGNITUDE = 1e12
 
 
 def _number(ctx: _Ctx, value: Any, key: str) -> float:

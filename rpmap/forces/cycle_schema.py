@@ -5,7 +5,7 @@ The keys are the loader's own: :data:`~rpmap.forces.cycle.TOP_KEYS` and
 :data:`~rpmap.forces.cycle.TIMED_KEYS`, :data:`~rpmap.forces.cycle.SEGMENT_KEYS` and
 :data:`~rpmap.forces.cycle.SEGMENT_REQUIRED`, the load, circle and centre keys, the profiles; the
 values are the schemas of the robot file's checks (:mod:`rpmap.robot.schema`), bounded by
-:data:`~rpmap.forces.cycle.MAX_MAGNITUDE` and :data:`~rpmap.forces.cycle.MAX_SAMPLES`. Pose keys
+:data:`~rpmap.robot.schema.MAX_MAGNITUDE` and :data:`~rpmap.forces.cycle.MAX_SAMPLES`. Pose keys
 are a robot's coordinates (``x, y, psi_deg``), or, for no robot in particular, those of every
 platform kind. The loader's structural rules are stated too: a circle or timed segments, not
 both; each segment one of ``line``, ``arc``, ``dwell``; ``speed`` only with profile
@@ -29,7 +29,6 @@ from rpmap.forces.cycle import (
     CIRCLE_KEYS,
     CIRCLE_REQUIRED,
     LOAD_KEYS,
-    MAX_MAGNITUDE,
     MAX_SAMPLES,
     PROFILES,
     SEGMENT_KEYS,
@@ -196,7 +195,7 @@ def cycle_schema(pose_keys: Sequence[str] | None = None) -> dict[str, Any]:
         "pose": {"$ref": "#/$defs/pose", "description": NOTES["pose"]},
     }
     defs: dict[str, Any] = {
-        **number_definitions(MAX_MAGNITUDE),
+        **number_definitions(),
         "pose": pose_schema(keys, "coordinates as the robot's, angles as NAME_deg", complete=False),
         "load": load_schema(m),
     }

@@ -137,7 +137,7 @@ class Robot:
 
     def file_coordinate_names(self) -> tuple[str, ...]:
         """Coordinate names as written in files: angles carry ``_deg``."""
-        return tuple(f"{c}_deg" if a else c for c, a in zip(self.coordinates, self.angular))
+        return self.platform.file_coordinates
 
 
 __all__ = ["GridAxis", "LinkBody", "PlatformBody", "Robot"]

@@ -173,9 +173,11 @@ def _number_name(positive: bool, nonnegative: bool, allow_inf: bool) -> str:
     return f"{sign}number{'_or_inf' if allow_inf else ''}"
 
 
-def number_definitions(maximum: float = MAX_MAGNITUDE) -> dict[str, dict[str, Any]]:
+def number_definitions() -> dict[str, dict[str, Any]]:
     """The ``$defs`` :func:`number_schema` refers to, for a check bounding magnitudes by
-    ``maximum`` (infinity aside): every combination of its bounds, and ``exponent_number``."""
+    :data:`MAX_MAGNITUDE` (infinity aside): every combination of its bounds, and
+    ``exponent_number``."""
+    maximum = MAX_MAGNITUDE
     defs: dict[str, dict[str, Any]] = {"exponent_number": NUMBER_STRING}
     for allow_inf in (False, True):
         for positive, nonnegative in ((False, False), (True, False), (False, True)):
