@@ -189,7 +189,8 @@ class SignScheduler:
             raise PoseError(f"F_X must have {self.robot.m} entries, got shape {F.shape}")
         good, scores = self._good_and_scores(X, F)
         previous, self._previous_good = self._previous_good, good
-        force = None if F is None else float(np.linalg.norm(F))
+        # |F_X| is only looked at by switch_at="min-force"
+        force = None if F is None or self.switch_at == "dwell" else float(np.linalg.norm(F))
         previous_force, self._previous_force = self._previous_force, force
         if good.size == 0:
             if self.current is None:

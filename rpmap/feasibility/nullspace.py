@@ -333,7 +333,7 @@ def good_half_vertices(N: FloatArray, lo: FloatArray, hi: FloatArray) -> BoolArr
     half = np.zeros((P, 2 ** (n - 1)), dtype=bool)
     if P == 0:
         return half
-    n_candidates = comb(n, r) * 2 * 4 ** (r - 1)
+    n_candidates = vertex_candidates(n, r)
     if n_candidates > MAX_CANDIDATES:
         raise SolverError(
             f"nullspace engine: null space of dimension {r} with {n} drives needs "
@@ -363,11 +363,15 @@ def good_half_vertices(N: FloatArray, lo: FloatArray, hi: FloatArray) -> BoolArr
     return half
 
 
+def vertex_candidates(n: int, r: int) -> int:
+    """Candidate vertices per pose of the vertex method, its work: C(n, r)·2·4^(r−1)."""
+    return comb(n, r) * 2 * 4 ** (r - 1)
+
+
 def _facets_are_cheaper(n: int, r: int) -> bool:
     """Whether the facet method (work ~ C(n, m−1)·2^(m−1)) beats the vertex method
-    (~ C(n, r)·2·4^(r−1) candidate vertices) for n drives and redundancy r; m = n − r."""
-    vertex_work = comb(n, r) * 2 * 4 ** (r - 1)
-    return facet_work(n, n - r) < vertex_work
+    (:func:`vertex_candidates`) for n drives and redundancy r; m = n − r."""
+    return facet_work(n, n - r) < vertex_candidates(n, r)
 
 
 def _orthogonal_complement(N: FloatArray) -> FloatArray:
@@ -455,7 +459,7 @@ class NullspaceEngine:
         seconds = SECONDS_PER_POSE[bool(compiled)] * max(1.0, 2.0 ** (n - 8))
         r = n - m
         if r > 2:
-            work = min(comb(n, r) * 2 * 4 ** (r - 1), facet_work(n, m))
+            work = min(vertex_candidates(n, r), facet_work(n, m))
             seconds += SECONDS_PER_POSE_R3 + SECONDS_PER_WORK_R3 * work
         return seconds
 

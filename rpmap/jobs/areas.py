@@ -43,7 +43,7 @@ from rpmap.io.areas import (
     resume_map,
 )
 from rpmap.jobs.cost import capacity_task_poses
-from rpmap.jobs.runner import DEFAULT_N_JOBS, TASK_POSES, run_chunks
+from rpmap.jobs.runner import DEFAULT_N_JOBS, TASK_POSES, local_jobs, run_chunks
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import Robot
 from rpmap.signs import admissible_mask, sign_matrix
@@ -456,7 +456,7 @@ def map_areas(
 
     def finish(writer: MapWriter) -> None:
         # areas are labelled in threads of this process (compiled kernels, no pickling)
-        writer.finalize(n_threads=n_jobs if n_jobs > 0 else (os.cpu_count() or 1))
+        writer.finalize(n_threads=local_jobs(n_jobs))
 
     threads = (
         compiled

@@ -43,7 +43,7 @@ from rpmap.io.capacity import (
 from rpmap.io.workfile import stored_chunk_size
 from rpmap.jobs.areas import DEFAULT_SINGULAR_THRESHOLD
 from rpmap.jobs.cost import capacity_task_poses
-from rpmap.jobs.runner import DEFAULT_N_JOBS, run_chunks
+from rpmap.jobs.runner import DEFAULT_N_JOBS, local_jobs, run_chunks
 from rpmap.kinematics import evaluate_kinematics
 from rpmap.robot import Robot
 from rpmap.signs import sign_matrix, sign_string
@@ -210,7 +210,7 @@ def map_capacity(
         task_poses=capacity_task_poses(n, m),
         progress=f"{robot.name} capacity" if progress else None,
         finish=lambda writer: writer.finalize(
-            n_threads=n_jobs if n_jobs > 0 else (os.cpu_count() or 1)
+            n_threads=local_jobs(n_jobs)
         ),
     )
     return read_capacity(out_path)

@@ -140,6 +140,11 @@ def _worker_count(n_jobs: int, backend: str, client: Any) -> int:
     if backend == "dask":
         threads = sum(client.nthreads().values()) if client is not None else 0
         return n_jobs if n_jobs > 1 else max(2, threads)
+    return local_jobs(n_jobs)
+
+
+def local_jobs(n_jobs: int) -> int:
+    """Tasks at once on this machine: ``n_jobs``, or its cores for ``n_jobs`` <= 0 (joblib's -1)."""
     return n_jobs if n_jobs > 0 else max(1, os.cpu_count() or 1)
 
 
