@@ -756,3 +756,29 @@ def test_a_numpy_run_is_not_resumed_with_the_compiled_kernels(tmp_path, monkeypa
     assert_one_line_error(result, "different code (numpy kernels, now compiled; --numpy)")
     assert run([*args, "--resume", "--numpy"], [robot_file]).exit_code == 0
     assert read_map(out).attrs["kernels"] == "numpy"
+
+
+@pytest.mark.parametrize("command", ["capacity", "stiffness"])
+def test_an_interrupt_before_the_work_file_says_nothing_was_written(
+    command, tmp_path, monkeypatch
+):
+    """Ctrl-C before capacity's or stiffness control's work file exists: exit 130 and "nothing
+    written" (as rpmap areas says), not "OUT.partial kept"."""
+    import rpmap.jobs.capacity
+    import rpmap.jobs.stiffness
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    out = tmp_path / "r.h5"
+    if command == "capacity":
+        monkeypatch.setattr(rpmap.jobs.capacity, "map_capacity", interrupted)
+        args = ["capacity", PLANAR_3RR, *SMALL_GRID, "--load", "1,1", "-q", "-o", out]
+    else:
+        monkeypatch.setattr(rpmap.jobs.stiffness, "study_stiffness_file", interrupted)
+        config = ROOT / "configs" / "stiffness_fig5_1.yaml"
+        args = ["stiffness", "control", PLANAR_3RR, "--config", config, "-q", "-o", out]
+    result = run(args)
+    assert result.exit_code == 130, result.output
+    assert "nothing written" in result.output and "kept" not in result.output
+    assert not out.exists() and not (tmp_path / "r.h5.partial").exists()

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import click
 
 from rpmap.cli.capacity import capacity_options
-from rpmap.cli.common import FINITE_FLOAT, command_line, runner_options
+from rpmap.cli.common import FINITE_FLOAT, command_line, exit_interrupted, runner_options
 from rpmap.cli.warmup import compile_notice
 from rpmap.feasibility import ENGINES
 from rpmap.outputfile import check_outputs, check_size_limit
@@ -241,15 +240,7 @@ def areas(
             compiled=not numpy_only,
         )
     except KeyboardInterrupt:
-        if partial_path(out).exists():
-            click.echo(
-                f"interrupted: {partial_path(out)} kept; continue with the same command and "
-                "--resume",
-                err=True,
-            )
-        else:
-            click.echo("interrupted before the work file was started: nothing written", err=True)
-        sys.exit(130)
+        exit_interrupted(out)
     if as_json:
         from rpmap.cli.common import echo_json
         from rpmap.cli.records import capacity_record, map_record

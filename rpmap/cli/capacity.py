@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 import click
@@ -12,6 +11,7 @@ import numpy as np
 from rpmap.cli.common import (
     FINITE_FLOAT,
     command_line,
+    exit_interrupted,
     parse_floats,
     robot_argument,
     runner_options,
@@ -227,11 +227,7 @@ def capacity(
             resume=resume,
         )
     except KeyboardInterrupt:
-        click.echo(
-            f"interrupted: {out}.partial kept; continue with the same command and --resume",
-            err=True,
-        )
-        sys.exit(130)
+        exit_interrupted(out)
     if as_json:
         from rpmap.cli.common import echo_json
         from rpmap.cli.records import capacity_record

@@ -10,7 +10,7 @@ import shlex
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import click
 import numpy as np
@@ -203,3 +203,21 @@ def echo_json(value) -> None:
 def output_path(option: str | None, robot_file: str, suffix: str) -> Path:
     """The -o path, or ``<robot stem><suffix>`` in the current directory."""
     return Path(option) if option else Path(Path(robot_file).stem + suffix)
+
+
+def exit_interrupted(out: str | Path | None) -> NoReturn:
+    """After Ctrl-C in a command on the chunk runner writing ``out`` (None: nothing written):
+    one line on whether its work file ``OUT.partial`` was kept for ``--resume``; exit status 130."""
+    if out is not None:
+        from rpmap.io.base import partial_path
+
+        if partial_path(out).exists():
+            click.echo(
+                f"interrupted: {partial_path(out)} kept; continue with the same command and "
+                "--resume",
+                err=True,
+            )
+        else:
+            click.echo("interrupted before the work file was started: nothing written", err=True)
+    sys.exit(130)
+

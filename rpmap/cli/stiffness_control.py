@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import sys
-
 import click
 
 from rpmap.cli.common import (
     FINITE_FLOAT,
     command_line,
     echo_json,
+    exit_interrupted,
     open_robot,
     parse_floats,
     robot_argument,
@@ -248,12 +247,7 @@ def control(
         else:
             summary = study_stiffness(robot, task, pose_set, **run, **options).summary()
     except KeyboardInterrupt:
-        if output:
-            click.echo(
-                f"interrupted: {output}.partial kept; continue with the same command and --resume",
-                err=True,
-            )
-        sys.exit(130)
+        exit_interrupted(output or None)
     lines = summary.lines(report_gear_scale)
     if output:
         lines.append(f"  written: {output}")
