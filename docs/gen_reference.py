@@ -40,7 +40,7 @@ def robot_keys() -> dict[str, list[str]]:
         "leg": [k for k in common_leg_schemas(None) if k not in drives],
     }
     for name, cls in sorted(LEG_KINDS.items()):
-        keys[name] = sorted(cls.yaml_schema(_first_platform(name)) or {})
+        keys[name] = sorted(cls.yaml_schema(_first_platform(name)))
     for name, kind in PLATFORM_KINDS.items():
         keys[f"workspace.{name}"] = list(kind.file_coordinates)
     return keys

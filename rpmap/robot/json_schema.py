@@ -28,7 +28,7 @@ from typing import Any
 
 from rpmap._version import __version__
 from rpmap.robot.legs import COMMON_LEG_KEYS, DRIVE_KEYS, LEG_KINDS
-from rpmap.robot.legs.base import branch_schema
+from rpmap.robot.legs.base import any_leg_keys, branch_schema, leg_kinds_in
 from rpmap.robot.loader import (
     LEG_REQUIRED,
     LINK_KEYS,
@@ -165,19 +165,17 @@ def common_leg_schemas(platform: PlatformKind | None) -> dict[str, dict[str, Any
 
 
 def leg_kinds_on(platform: PlatformKind) -> list[str]:
-    """The leg kinds a ``platform`` robot takes (their :meth:`~rpmap.robot.legs.Leg.yaml_schema`
-    is not None)."""
-    return [
-        name for name, cls in sorted(LEG_KINDS.items()) if cls.yaml_schema(platform) is not None
-    ]
+    """The leg kinds a ``platform`` robot takes (their
+    :attr:`~rpmap.robot.legs.Leg.platform_dims`)."""
+    return leg_kinds_in(platform.dim)
 
 
 def leg_schema(kind: str, platform: PlatformKind) -> dict[str, Any]:
     """A leg of ``kind`` on a ``platform`` robot: every key it may have, and those it must."""
     cls = LEG_KINDS[kind]
-    own = cls.yaml_schema(platform)
-    if own is None:
+    if platform.dim not in cls.platform_dims:
         raise ValueError(f"a {platform.name} robot takes no {kind} legs")
+    own = cls.yaml_schema(platform)
     properties = common_leg_schemas(platform)
     properties["kind"] = {"const": kind, "description": NOTES["leg.kind"]}
     properties["links"] = links_schema(cls.link_names)
@@ -188,7 +186,7 @@ def leg_schema(kind: str, platform: PlatformKind) -> dict[str, Any]:
 def generic_leg_schema() -> dict[str, Any]:
     """A leg of any kind on any platform: what the loader checks before it knows either (the
     values are checked per platform and leg kind, :func:`leg_schema`)."""
-    every = set(COMMON_LEG_KEYS).union(*(cls.yaml_keys for cls in LEG_KINDS.values()))
+    every = any_leg_keys()
     return {
         "type": "object",
         "properties": {"kind": common_leg_schemas(None)["kind"]},

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from rpmap.robot.legs import COMMON_LEG_KEYS, DRIVE_KEYS, LEG_KINDS, LinkBody
-from rpmap.robot.legs.base import branch_value
+from rpmap.robot.legs.base import any_leg_keys, branch_value, leg_kinds_in
 from rpmap.robot.model import MAX_LEGS, GridAxis, PlatformBody, Robot
 from rpmap.robot.platform import PLATFORM_KINDS, PlatformKind
 from rpmap.robot.schema import Node, read_yaml
@@ -144,9 +144,14 @@ def _drive_values(fields: dict[str, Node], defaults: dict[str, float]) -> dict[s
 
 def _leg(node: Node, kind: PlatformKind, defaults: dict[str, float]):
     """One leg: the keys every leg has here, the kind's own keys by the kind's ``from_yaml``."""
-    any_kind_keys = set(COMMON_LEG_KEYS).union(*(cls.yaml_keys for cls in LEG_KINDS.values()))
-    raw = node.mapping(any_kind_keys, required=LEG_REQUIRED)
+    raw = node.mapping(any_leg_keys(), required=LEG_REQUIRED)
     cls = LEG_KINDS[raw["kind"].string(tuple(LEG_KINDS))]
+    if kind.dim not in cls.platform_dims:
+        works = "planar" if cls.platform_dims == {2} else "spatial"
+        raise raw["kind"].error(
+            f"{cls.kind} legs are {works}; a {kind.name} platform takes "
+            f"{', '.join(leg_kinds_in(kind.dim))} legs"
+        )
     fields = node.mapping(set(COMMON_LEG_KEYS | cls.yaml_keys), required=LEG_REQUIRED)
     drives = dict(defaults)
     drives.update(_drive_values(fields, defaults))

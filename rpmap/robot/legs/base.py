@@ -16,10 +16,11 @@ the number of platform coordinates:
   :data:`COMMON_LEG_KEYS`), ``yaml_required`` (those of them a file must give), ``drive_unit``
   / ``force_unit`` (of φ and of the drive force T), ``link_names`` (the links a file may give a
   mass to), ``link_joints`` (for each link, the one joint of :meth:`Leg.joints` it translates
-  with, or the two it spans as a slender link);
+  with, or the two it spans as a slender link), ``platform_dims`` (the platform dimensions its
+  legs work in: 2 planar, 3 spatial; the loader refuses the others);
 - :meth:`Leg.from_yaml` — the kind's keys → the leg, or one-line :class:`RobotFileError`;
-- :meth:`Leg.yaml_schema` — the JSON Schema of each of its keys on a platform kind, or None for a
-  platform kind it refuses (``rpmap robot schema``; the default takes any value everywhere);
+- :meth:`Leg.yaml_schema` — the JSON Schema of each of its keys on a platform kind of
+  ``platform_dims`` (``rpmap robot schema``; the default takes any value);
 - :meth:`Leg.solve` — φ (P,) and closes (P,) bool from p (P, d);
 - :meth:`Leg.constraint` — the :class:`Constraint` (derivatives of F) at (φ, p);
 - :meth:`Leg.scale` — the length scale of F_φ (m², m, 1) for the singular-leg test;
@@ -114,6 +115,8 @@ class Leg(ABC):
     link_names: ClassVar[tuple[str, ...]] = ()
     link_joints: ClassVar[dict[str, tuple[str, ...]]] = {}
     kernel_code: ClassVar[int | None] = None
+    #: The platform dimensions (``PlatformKind.dim``) this kind's legs work in.
+    platform_dims: ClassVar[frozenset[int]] = frozenset({2, 3})
 
     @property
     def dim(self) -> int:
@@ -137,7 +140,8 @@ class Leg(ABC):
         node
             The leg's own node (for errors about the leg as a whole, e.g. a missing key).
         platform
-            The robot's platform kind (its ``dim`` is the dimension of every vector).
+            The robot's platform kind, one of :attr:`platform_dims` (its ``dim`` is the
+            dimension of every vector).
         common
             The parsed common fields: base, anchor, links, T_min, T_max, k_phi, gear_ratio,
             fixed_sign.
@@ -149,12 +153,12 @@ class Leg(ABC):
         """
 
     @classmethod
-    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]] | None:
+    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]]:
         """The JSON Schema of each of the kind's own keys (``yaml_keys``) in a leg of a
-        ``platform`` robot, described with units; None when :meth:`from_yaml` refuses the
-        platform kind. The schemas of :mod:`rpmap.robot.schema` (``number_schema``, ...) and
-        :func:`branch_schema`, :func:`stroke_schema` state what their checks accept. This default
-        takes any value of every key, on every platform kind."""
+        ``platform`` robot (one of :attr:`platform_dims`), described with units. The schemas of
+        :mod:`rpmap.robot.schema` (``number_schema``, ...) and :func:`branch_schema`,
+        :func:`stroke_schema` state what their checks accept. This default takes any value of
+        every key."""
         return {key: {} for key in sorted(cls.yaml_keys)}
 
     @classmethod
@@ -236,12 +240,24 @@ def register_leg_kind(cls: type[Leg]) -> type[Leg]:
         raise ValueError(f"leg kind {cls.kind!r} redefines common keys")
     if not cls.yaml_required <= cls.yaml_keys:
         raise ValueError(f"leg kind {cls.kind!r}: yaml_required must be among its yaml_keys")
+    if not cls.platform_dims or not cls.platform_dims <= {2, 3}:
+        raise ValueError(f"leg kind {cls.kind!r}: platform_dims must be among 2 and 3")
     for platform in PLATFORM_KINDS.values():
-        schema = cls.yaml_schema(platform)
-        if schema is not None and set(schema) != cls.yaml_keys:
+        if platform.dim in cls.platform_dims and set(cls.yaml_schema(platform)) != cls.yaml_keys:
             raise ValueError(f"leg kind {cls.kind!r}: yaml_schema must give every yaml_key")
     LEG_KINDS[cls.kind] = cls
     return cls
+
+
+def any_leg_keys() -> set[str]:
+    """Every key a leg of some registered kind may have (:data:`COMMON_LEG_KEYS` and each kind's
+    ``yaml_keys``)."""
+    return set(COMMON_LEG_KEYS).union(*(cls.yaml_keys for cls in LEG_KINDS.values()))
+
+
+def leg_kinds_in(dim: int) -> list[str]:
+    """The registered leg kinds that work on a platform of dimension ``dim``, sorted."""
+    return [name for name, cls in sorted(LEG_KINDS.items()) if dim in cls.platform_dims]
 
 
 def branch_value(node: Node) -> int:

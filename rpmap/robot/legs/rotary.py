@@ -49,6 +49,7 @@ class RotaryLeg(Leg):
     link_names = ("crank", "rod")
     link_joints = {"crank": ("base", "elbow"), "rod": ("elbow", "platform")}
     kernel_code = 0
+    platform_dims = frozenset({2})
 
     @classmethod
     def from_yaml(
@@ -58,10 +59,6 @@ class RotaryLeg(Leg):
         platform: PlatformKind,
         common: dict[str, Any],
     ) -> RotaryLeg:
-        if platform.dim != 2:
-            raise fields["kind"].error(
-                f"rotary legs are planar; a {platform.name} platform needs slider or telescopic legs"
-            )
         cls.require_keys(fields, node)
         return cls(
             **common,
@@ -71,9 +68,7 @@ class RotaryLeg(Leg):
         )
 
     @classmethod
-    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]] | None:
-        if platform.dim != 2:
-            return None
+    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]]:
         return {
             "l1": number_schema("m", "crank", positive=True),
             "l2": number_schema("m", "rod", positive=True),

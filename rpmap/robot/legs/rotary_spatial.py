@@ -58,6 +58,7 @@ class SpatialRotaryLeg(Leg):
     kind = "rotary3d"
     yaml_keys = frozenset({"l1", "l2", "branch", "axis", "zero"})
     yaml_required = frozenset({"l1", "l2", "axis"})
+    platform_dims = frozenset({3})
     drive_unit = "rad"
     force_unit = "N m"
     link_names = ("crank", "rod")
@@ -72,10 +73,6 @@ class SpatialRotaryLeg(Leg):
         platform: PlatformKind,
         common: dict[str, Any],
     ) -> SpatialRotaryLeg:
-        if platform.dim != 3:
-            raise fields["kind"].error(
-                f"rotary3d legs are spatial; a {platform.name} platform needs rotary legs"
-            )
         cls.require_keys(fields, node)
         axis = fields["axis"].vector(3)
         norm = np.linalg.norm(axis)
@@ -103,9 +100,7 @@ class SpatialRotaryLeg(Leg):
         )
 
     @classmethod
-    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]] | None:
-        if platform.dim != 3:
-            return None
+    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]]:
         return {
             "l1": number_schema("m", "crank", positive=True),
             "l2": number_schema("m", "rod", positive=True),
