@@ -99,8 +99,13 @@ from rpmap.io.base import (
     write_deflated,
     write_grid,
 )
+from rpmap.io.capacity import (
+    CAPACITY_ROWS,
+    capacity_fields,
+    copy_capacity_rows,
+    create_capacity_group,
+)
 from rpmap.io.capacity import LONG_NAMES as CAPACITY_LONG_NAMES
-from rpmap.io.capacity import create_capacity_group, write_capacity_rows
 from rpmap.io.workfile import (
     ChunkWriter,
     Field,
@@ -298,11 +303,7 @@ def _work_fields(n: int, capacity: bool) -> tuple[Field, ...]:
         Field("undecided", "|u1", (B,)),
     ]
     if capacity:
-        fields += [
-            Field("margin", "<f4", (S,)),
-            Field("best_sign", "<i4"),
-            Field("best_margin", "<f4"),
-        ]
+        fields += capacity_fields(S)
     return tuple(fields)
 
 
@@ -413,6 +414,7 @@ class MapWriter(ChunkWriter):
             _add_map_dimensions(out, h)
             if h.capacity is not None:
                 create_capacity_group(out, P, S, h.capacity)
+                copy_capacity_rows(src, out, run_all)
             grid_dims = tuple(a.name for a in h.axes)
             poses = out.create_group("poses")
             reachable_ds = create_dataset(poses, "reachable", shape=shape, dtype=bool)
@@ -455,8 +457,6 @@ class MapWriter(ChunkWriter):
                     src.read("conditioning", a, b), dtype=np.float64
                 ).reshape(slab_shape)
                 del reachable, singular
-                if h.capacity is not None:
-                    _copy_capacity_rows(src, out, a, b, S, run_all)
                 undecided_slab = src.read("undecided", a, b)
                 undecided_count += _bit_counts(undecided_slab, S)
                 _write_bits(undecided_ds, a, undecided_slab, run_all)
@@ -663,23 +663,6 @@ def _sign_columns(packed: np.ndarray, signs: Sequence[int]) -> tuple[dict[int, i
     needed = sorted({int(k) // 8 for k in signs})
     columns = byte_columns(packed, np.asarray(needed, dtype=np.int64))
     return {byte: row for row, byte in enumerate(needed)}, columns
-
-
-#: Bytes of capacity margins copied from the work file at once by finalize.
-CAPACITY_COPY_BYTES = 2**25
-#: The /capacity rows of a chunk record (:func:`rpmap.io.capacity.write_capacity_rows`).
-CAPACITY_ROWS = ("margin", "best_sign", "best_margin")
-
-
-def _copy_capacity_rows(
-    src: WorkFile, out: h5py.File, start: int, stop: int, S: int, run_all
-) -> None:
-    """The /capacity rows [start, stop) from the work file's records, in pieces of at most
-    :data:`CAPACITY_COPY_BYTES` of margins (compressed by ``run_all``)."""
-    step = max(1, CAPACITY_COPY_BYTES // (4 * max(1, S)))
-    for a in range(start, stop, step):
-        b = min(stop, a + step)
-        write_capacity_rows(out, a, {k: src.read(k, a, b) for k in CAPACITY_ROWS}, run_all)
 
 
 def _write_bits(ds, start: int, packed: np.ndarray, run_all) -> None:

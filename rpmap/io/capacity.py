@@ -2,8 +2,9 @@
 
 The /capacity group is the same in a standalone capacity file (``rpmap capacity``) and in an
 areas map (``rpmap areas --capacity``); :func:`create_capacity_group` and
-:func:`write_capacity_rows` write it into an open h5py file, so :mod:`rpmap.io.areas` reuses
-them, and :func:`read_capacity` reads it from either.
+:func:`copy_capacity_rows` (from a work file's records, :func:`capacity_fields`) write it into an
+open h5py file, so :mod:`rpmap.io.areas` reuses them, and :func:`read_capacity` reads it from
+either.
 
 Layout (P poses of the grid, C order; S = 2**n sign vectors; index rule of :mod:`rpmap.signs`):
 
@@ -74,7 +75,6 @@ from rpmap.io.base import (
     tmp_path,
     utc_now,
     variable_attrs,
-    write_deflated,
     write_deflated_rows,
     write_grid,
 )
@@ -155,24 +155,31 @@ def create_capacity_group(f: Any, n_poses: int, n_signs: int, attrs: dict[str, A
     attach_dimensions(bm, ("pose",))
 
 
-def write_capacity_rows(
-    f: Any, start: int, chunk: dict[str, np.ndarray], run_all: Any = None
-) -> None:
+def write_capacity_rows(f: Any, start: int, chunk: dict[str, np.ndarray]) -> None:
     """Write the rows [start, start + len) of /capacity from ``chunk`` (see
-    :func:`rpmap.capacity.capacity_for_chunk`: margin (p, S), best_sign (p,), best_margin (p,)).
-
-    ``run_all`` (:class:`rpmap.io.base.ordered_map`): the margins' whole gzip chunks are
-    compressed by it, in threads (:func:`rpmap.io.base.write_deflated`) — the same values, and
-    the finalize of a large map is not held to one core by h5py's one-chunk-at-a-time filter."""
+    :func:`rpmap.capacity.capacity_for_chunk`: margin (p, S), best_sign (p,), best_margin (p,))."""
     stop = int(start) + int(chunk["margin"].shape[0])
-    margin = np.asarray(chunk["margin"], dtype=np.float32)
-    d = f["capacity/margin"]
-    if run_all is None or d.chunks is None:
-        d[start:stop] = margin
-    else:
-        write_deflated(d, int(start), margin, run_all, MARGIN_COMPRESSION_LEVEL)
+    f["capacity/margin"][start:stop] = np.asarray(chunk["margin"], dtype=np.float32)
     f["capacity/best_sign"][start:stop] = np.asarray(chunk["best_sign"], dtype=np.int32)
     f["capacity/best_margin"][start:stop] = np.asarray(chunk["best_margin"], dtype=np.float32)
+
+
+def copy_capacity_rows(work: WorkFile, f: Any, run_all: Any) -> None:
+    """Every /capacity row of ``f`` (made by :func:`create_capacity_group`) from the records of
+    a finished work file (fields :func:`capacity_fields`): each HDF5 chunk of margins read and
+    compressed in a thread of ``run_all`` (:func:`rpmap.io.base.write_deflated_rows`; pread,
+    CRC32 and zlib release the interpreter), best_sign and best_margin in blocks of
+    :data:`COPY_ROWS` poses."""
+    margin = f["capacity/margin"]
+    n_poses = margin.shape[0]
+    if margin.chunks is not None:  # None: no poses
+        write_deflated_rows(
+            margin, lambda a, b: work.read("margin", a, b), run_all, MARGIN_COMPRESSION_LEVEL
+        )
+    for a in range(0, n_poses, COPY_ROWS):
+        b = min(n_poses, a + COPY_ROWS)
+        for name in ("best_sign", "best_margin"):
+            f[f"capacity/{name}"][a:b] = work.read(name, a, b)
 
 
 #: The per-pose arrays of a capacity work file's chunk records besides the /capacity rows.
@@ -183,15 +190,23 @@ CAPACITY_ROWS = ("margin", "best_sign", "best_margin")
 COPY_ROWS = 2**22
 
 
+def capacity_fields(n_signs: int) -> tuple[Field, ...]:
+    """The /capacity rows (:data:`CAPACITY_ROWS`) as fields of a work file's chunk records
+    (:mod:`rpmap.io.workfile`; also those of an areas map with capacity)."""
+    return (
+        Field("margin", "<f4", (int(n_signs),)),
+        Field("best_sign", "<i4"),
+        Field("best_margin", "<f4"),
+    )
+
+
 def work_fields(n_signs: int) -> tuple[Field, ...]:
     """The per-pose arrays of a capacity run's chunk records (:mod:`rpmap.io.workfile`)."""
     return (
         Field("reachable", "|b1"),
         Field("singular", "|b1"),
         Field("conditioning", "<f8"),
-        Field("margin", "<f4", (int(n_signs),)),
-        Field("best_sign", "<i4"),
-        Field("best_margin", "<f4"),
+        *capacity_fields(n_signs),
     )
 
 
@@ -321,16 +336,7 @@ class CapacityWriter(ChunkWriter):
             attach_dimensions(d, ("sign",))
             S = len(lay.sign_strings)
             create_capacity_group(f, lay.n_poses, S, lay.margin_attrs)
-            margin = f["capacity/margin"]
-            if margin.chunks is not None:  # each HDF5 chunk read and compressed in a thread
-                write_deflated_rows(
-                    margin, lambda a, b: work.read("margin", a, b), run_all,
-                    MARGIN_COMPRESSION_LEVEL,
-                )  # fmt: skip
-            for a in range(0, lay.n_poses, COPY_ROWS):
-                b = min(lay.n_poses, a + COPY_ROWS)
-                for name in ("best_sign", "best_margin"):
-                    f[f"capacity/{name}"][a:b] = work.read(name, a, b)
+            copy_capacity_rows(work, f, run_all)
             grid_dims = tuple(a.name for a in lay.axes)
             for name in WORK_DATASETS:
                 values = work.read(name, 0, lay.n_poses).reshape(lay.shape)
@@ -573,5 +579,6 @@ __all__ = [
     "create_capacity_group",
     "estimate_work_bytes",
     "read_capacity",
+    "copy_capacity_rows",
     "write_capacity_rows",
 ]
