@@ -34,12 +34,12 @@ from rpmap.io.stiffness import (
 from rpmap.io.workfile import stored_chunk_size
 from rpmap.jobs.runner import DEFAULT_N_JOBS, run_chunks
 from rpmap.robot import Robot
-from rpmap.stiffness.matrices import check_directions
 from rpmap.stiffness.study import (
     ControlOptions,
     ControlStudy,
     PoseSet,
     StudySummary,
+    check_study_directions,
     run_control_study,
 )
 from rpmap.stiffness.tasks import StiffnessTaskResult
@@ -69,10 +69,9 @@ def _part(pose_set: PoseSet, start: int, stop: int) -> PoseSet:
 
 def _check_directions(pose_set: PoseSet, options: ControlOptions) -> None:
     """The K_S table of the whole study within the limits (a chunk checks only its own)."""
-    counts = ((options.get("n_directions"), "--directions"), (options.get("n_sweep"), "--sweep"))
-    for count, option in counts:
-        if count:
-            check_directions(len(pose_set.poses), int(count), option)
+    check_study_directions(
+        len(pose_set.poses), options.get("n_directions"), options.get("n_sweep")
+    )
 
 
 def _sent(pose_set: PoseSet) -> PoseSet:

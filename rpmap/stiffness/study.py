@@ -34,6 +34,7 @@ from rpmap.stiffness.tasks import (
     StiffnessTaskResult,
     check_drive_count,
     solve_stiffness_task,
+    status_counts,
     sweep_max_directional,
 )
 
@@ -205,7 +206,7 @@ class StudySummary:
 
     def status_counts(self) -> dict[str, int]:
         """Number of poses per status name."""
-        return {name: int(np.sum(self.status == code)) for code, name in enumerate(STATUS_NAMES)}
+        return status_counts(self.status)
 
     def lines(self, report_gear_scale: float | None = None) -> list[str]:
         """The printed summary: status counts, criterion, k_a11/k_p11/objective statistics,
@@ -286,6 +287,14 @@ def _per_drive(values: FloatArray | None, default: FloatArray, n: int) -> FloatA
     if values is None:
         return np.asarray(default, dtype=float)
     return np.broadcast_to(np.asarray(values, dtype=float), (n,)).copy()
+
+
+def check_study_directions(n_poses: int, n_directions: int | None, n_sweep: int | None) -> None:
+    """The K_S table of a study of ``n_poses`` poses within the limits, for ``--directions`` or
+    ``--sweep`` (:func:`rpmap.stiffness.matrices.check_directions`; 0 or None: none)."""
+    for count, option in ((n_directions, "--directions"), (n_sweep, "--sweep")):
+        if count:
+            check_directions(n_poses, int(count), option)
 
 
 def run_control_study(
@@ -384,10 +393,7 @@ def run_control_study(
         raise PoseError("give --directions or --sweep, not both (they share /directional)")
     if n_sweep and task != "max-directional":
         raise PoseError("--sweep belongs to max-directional")
-    if n_directions:
-        check_directions(len(pose_set.poses), n_directions, "--directions")
-    if n_sweep:
-        check_directions(len(pose_set.poses), n_sweep, "--sweep")
+    check_study_directions(len(pose_set.poses), n_directions, n_sweep)
     threshold = DEFAULT_SINGULAR_THRESHOLD if singular_threshold is None else singular_threshold
 
     kin = evaluate_kinematics(robot, pose_set.poses)

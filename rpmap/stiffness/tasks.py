@@ -65,6 +65,13 @@ STATUS_FAILED = 4
 #: Names of the status codes, indexed by code.
 STATUS_NAMES = ("solved", "infeasible", "singular", "unreachable", "failed")
 
+
+def status_counts(status: ArrayLike) -> dict[str, int]:
+    """Number of poses per status name (:data:`STATUS_NAMES`) of the codes ``status``."""
+    codes = np.asarray(status)
+    return {name: int(np.sum(codes == code)) for code, name in enumerate(STATUS_NAMES)}
+
+
 TASKS = ("isotropic", "isotropic-k", "max-isotropic", "max-k11", "max-directional", "assign")
 
 #: How T is chosen in each task (stored with results).
@@ -176,7 +183,7 @@ class StiffnessTaskResult:
 
     def status_counts(self) -> dict[str, int]:
         """Number of poses per status name."""
-        return {name: int(np.sum(self.status == code)) for code, name in enumerate(STATUS_NAMES)}
+        return status_counts(self.status)
 
 
 def _isotropy_rows(H: FloatArray, Kp: FloatArray) -> tuple[FloatArray, FloatArray]:
