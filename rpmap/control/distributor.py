@@ -304,17 +304,7 @@ class ForceDistributor:
                 raise PoseError(f"jacobian must be ({n}, {m}) or (P, {n}, {m}), got {J.shape}")
             batched = J.ndim == 3 or F.ndim == 2
             J = np.ascontiguousarray(J.reshape(-1, n, m))
-        F2 = F.reshape(-1, m)
-        P = max(J.shape[0], F2.shape[0])
-        if J.shape[0] != P or F2.shape[0] != P:
-            if J.shape[0] not in (1, P) or F2.shape[0] not in (1, P):
-                raise PoseError(
-                    f"F_X and the poses/Jacobians disagree in length: {F2.shape[0]} and "
-                    f"{J.shape[0]}"
-                )
-            J = np.ascontiguousarray(np.broadcast_to(J, (P, n, m)))
-            F2 = np.broadcast_to(F2, (P, m))
-        F2 = np.ascontiguousarray(F2)
+        J, F2, P = _paired(J, F.reshape(-1, m))
         if self._work is None:
             self._work = _work(n, m)
         out = np.empty((P, n + 2))
@@ -326,16 +316,7 @@ class ForceDistributor:
     ) -> Distribution:
         """:func:`rpmap.control._kernels.distribute_poses_kernel` at poses X (P, m)."""
         n, m = self.robot.n, self.robot.m
-        F2 = F.reshape(-1, m)
-        P = max(X.shape[0], F2.shape[0])
-        if X.shape[0] != F2.shape[0]:
-            if X.shape[0] not in (1, P) or F2.shape[0] not in (1, P):
-                raise PoseError(
-                    f"F_X and the poses/Jacobians disagree in length: {F2.shape[0]} and "
-                    f"{X.shape[0]}"
-                )
-            X = np.ascontiguousarray(np.broadcast_to(X, (P, m)))
-            F2 = np.broadcast_to(F2, (P, m))
+        X, F2, P = _paired(X, F.reshape(-1, m))
         if self._work is None:
             self._work = _work(n, m)
         if self._J.shape[0] != P:
@@ -345,7 +326,7 @@ class ForceDistributor:
         head = (robot.platform, robot.dim, robot.leg_kind, robot.base, robot.anchor, robot.params,
                 robot.scale)
         tail = (self._params, self._mode, self._work[1], self._work[0])
-        kernel(X, *head, np.ascontiguousarray(F2), *tail, self._J, out)
+        kernel(X, *head, F2, *tail, self._J, out)
         if self._one_pose is None:
             J1 = np.empty((1, n, m))
 
@@ -354,6 +335,26 @@ class ForceDistributor:
 
             self._one_pose = one_pose
         return _result(out, n, batched)
+
+
+def _paired(A: FloatArray, F2: FloatArray) -> tuple[FloatArray, FloatArray, int]:
+    """Poses (P, m) or Jacobians (P, n, m) and loads (P, m), either P may be 1, broadcast to
+    one length P, both C-contiguous.
+
+    Raises
+    ------
+    PoseError
+        Their lengths differ and neither is 1.
+    """
+    P = max(A.shape[0], F2.shape[0])
+    if A.shape[0] != P or F2.shape[0] != P:
+        if A.shape[0] not in (1, P) or F2.shape[0] not in (1, P):
+            raise PoseError(
+                f"F_X and the poses/Jacobians disagree in length: {F2.shape[0]} and {A.shape[0]}"
+            )
+        A = np.broadcast_to(A, (P, *A.shape[1:]))
+        F2 = np.broadcast_to(F2, (P, F2.shape[1]))
+    return np.ascontiguousarray(A), np.ascontiguousarray(F2), P
 
 
 def _result(out: FloatArray, n: int, batched: bool) -> Distribution:
