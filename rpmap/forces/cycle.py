@@ -340,6 +340,14 @@ def _pose(ctx: _Ctx, value: Any, key: str, base: FloatArray | None) -> FloatArra
     return X
 
 
+def _center(ctx: _Ctx, value: Any, key: str) -> FloatArray:
+    """A circle's or an arc's centre ``{x, y}`` (m) as (2,)."""
+    c = _mapping(ctx, value, key, CENTER_KEYS)
+    if "x" not in c or "y" not in c:
+        raise ctx.fail(key, "needs both x and y (m)")
+    return np.array([_number(ctx, c["x"], f"{key}.x"), _number(ctx, c["y"], f"{key}.y")])
+
+
 def _xy_indices(ctx: _Ctx, key: str) -> tuple[int, int]:
     if "x" not in ctx.coordinates or "y" not in ctx.coordinates:
         raise ctx.fail(
@@ -513,12 +521,7 @@ def _segment(
         )
     # arc
     ix, iy = _xy_indices(ctx, key)
-    c = _mapping(ctx, spec["center"], f"{key}.center", CENTER_KEYS)
-    if "x" not in c or "y" not in c:
-        raise ctx.fail(f"{key}.center", "needs both x and y (m)")
-    center = np.array(
-        [_number(ctx, c["x"], f"{key}.center.x"), _number(ctx, c["y"], f"{key}.center.y")]
-    )
+    center = _center(ctx, spec["center"], f"{key}.center")
     sweep = math.radians(_number(ctx, spec["angle_deg"], f"{key}.angle_deg"))
     if sweep == 0:
         raise ctx.fail(f"{key}.angle_deg", "must be non-zero")
@@ -629,12 +632,7 @@ def _parse_circle(ctx: _Ctx, top: Mapping[str, Any], load: Load) -> CycleDescrip
     for req in CIRCLE_REQUIRED:
         if req not in spec:
             raise ctx.fail(f"{key}.{req}", "required")
-    c = _mapping(ctx, spec["center"], f"{key}.center", CENTER_KEYS)
-    if "x" not in c or "y" not in c:
-        raise ctx.fail(f"{key}.center", "needs both x and y (m)")
-    center = np.array(
-        [_number(ctx, c["x"], f"{key}.center.x"), _number(ctx, c["y"], f"{key}.center.y")]
-    )
+    center = _center(ctx, spec["center"], f"{key}.center")
     radius = _positive(ctx, spec, "radius", key)
     points = spec["points"]
     if isinstance(points, bool) or not isinstance(points, int) or points < 1:

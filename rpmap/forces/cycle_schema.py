@@ -112,7 +112,7 @@ def center_schema(note: str) -> dict[str, Any]:
     return mapping_schema(properties, frozenset(CENTER_KEYS), note)
 
 
-def segment_schema(kind: str, pose_keys: Sequence[str]) -> dict[str, Any]:
+def segment_schema(kind: str) -> dict[str, Any]:
     """The mapping of one segment of ``kind``."""
     available = {
         "to": {"$ref": "#/$defs/pose", "description": NOTES["segment.to"]},
@@ -199,7 +199,7 @@ def cycle_schema(pose_keys: Sequence[str] | None = None) -> dict[str, Any]:
         "pose": pose_schema(keys, "coordinates as the robot's, angles as NAME_deg", complete=False),
         "load": load_schema(m),
     }
-    defs.update({ref: segment_schema(kind, keys) for kind, ref in SEGMENT_DEFS.items()})
+    defs.update({ref: segment_schema(kind) for kind, ref in SEGMENT_DEFS.items()})
     circle_only = {"x": False, "y": False}  # the circle gives them
     return {
         "$schema": DRAFT,
