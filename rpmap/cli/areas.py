@@ -13,6 +13,7 @@ from rpmap.cli.capacity import capacity_options
 from rpmap.cli.common import FINITE_FLOAT, command_line, exit_interrupted, runner_options
 from rpmap.cli.warmup import compile_notice
 from rpmap.feasibility import ENGINES
+from rpmap.grid import DEFAULT_CHUNK_SIZE
 from rpmap.outputfile import check_outputs, check_size_limit
 
 if TYPE_CHECKING:
@@ -65,7 +66,7 @@ def _kernel_groups(
 @runner_options(
     "Worker processes (with --backend dask: tasks at once; default the whole cluster); on a "
     "first run also the processes compiling its kernels (at most the cores).",
-    "1024",
+    str(DEFAULT_CHUNK_SIZE),
 )
 @click.option(
     "-o",
@@ -153,7 +154,6 @@ def areas(
     from rpmap.errors import PoseError
     from rpmap.feasibility import DriveBounds, make_engine
     from rpmap.grid import (
-        DEFAULT_CHUNK_SIZE,
         build_axes,
         check_chunk_count,
         count_chunks,

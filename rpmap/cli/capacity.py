@@ -17,6 +17,7 @@ from rpmap.cli.common import (
     runner_options,
 )
 from rpmap.errors import PoseError
+from rpmap.grid import DEFAULT_CHUNK_SIZE
 from rpmap.outputfile import check_outputs, check_size_limit
 
 
@@ -144,7 +145,9 @@ def summary_lines(cf, limit: int = 10) -> list[str]:
     show_default=True,
     help="Reachable poses with sigma_min/sigma_max of J+ below this are not evaluated.",
 )
-@runner_options("Worker processes; the file is the same for any number.", "1024")
+@runner_options(
+    "Worker processes; the file is the same for any number.", str(DEFAULT_CHUNK_SIZE)
+)
 @click.option(
     "-o",
     "--output",
@@ -180,7 +183,7 @@ def capacity(
     interrupted run continues with --resume; plot: rpmap plot capacity).
     """
 
-    from rpmap.grid import DEFAULT_CHUNK_SIZE, build_axes
+    from rpmap.grid import build_axes
     from rpmap.io.base import partial_path
     from rpmap.io.capacity import estimate_work_bytes
     from rpmap.jobs.capacity import map_capacity
