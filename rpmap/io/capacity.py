@@ -341,7 +341,7 @@ class CapacityWriter(ChunkWriter):
             for name in WORK_DATASETS:
                 values = work.read(name, 0, lay.n_poses).reshape(lay.shape)
                 dtype = np.float64 if name == "conditioning" else bool
-                d = create_dataset(f, f"poses/{name}", data=values.astype(dtype))
+                d = create_dataset(f, f"poses/{name}", data=np.asarray(values, dtype=dtype))
                 attach_dimensions(d, grid_dims)
             finish_result(f, long_names=LONG_NAMES)
         return self._publish(tmp)
