@@ -58,7 +58,7 @@ class CableLeg(TelescopicLeg):
         )
 
     @classmethod
-    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]] | None:
+    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]]:
         return {
             "EA": number_schema(
                 "N", "axial stiffness: k_phi = EA / L at length L (optional)", positive=True

@@ -84,7 +84,7 @@ class SliderLeg(Leg):
         )
 
     @classmethod
-    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]] | None:
+    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]]:
         return {
             "direction": vector_schema(platform.dim, note="guide direction (normalised), not zero"),
             "length": number_schema("m", "rod", positive=True),

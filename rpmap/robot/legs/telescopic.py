@@ -58,7 +58,7 @@ class TelescopicLeg(Leg):
         )
 
     @classmethod
-    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]] | None:
+    def yaml_schema(cls, platform: PlatformKind) -> dict[str, dict[str, Any]]:
         return {"stroke": stroke_schema("[min, max] leg length (optional)")}
 
     def solve(self, p: FloatArray) -> tuple[FloatArray, BoolArray]:
